@@ -1,0 +1,233 @@
+"""One exception tree for everything ``wbc`` raises on purpose.
+
+Every error a user can trigger with bad input is a :class:`WbcError`. Subclasses carry the
+offending item as attributes and, where there is a finite set of valid choices, list them in
+the message, so that a typo is fixed from the message alone::
+
+    try:
+        robot.frame_id("l_sol")
+    except wbc.FrameNotFound as err:
+        print(err.name, err.available[:3])
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+
+def _choices(available: Iterable[str], limit: int = 40) -> str:
+    names = sorted(set(available))
+    shown = ", ".join(names[:limit])
+    more = f", ... ({len(names) - limit} more)" if len(names) > limit else ""
+    return f"[{shown}{more}]"
+
+
+class WbcError(Exception):
+    """Root of every exception raised by ``wbc`` on purpose."""
+
+
+class NotFound(WbcError, KeyError):
+    """A name looked up among a finite set of choices does not exist.
+
+    Attributes:
+        kind: What was looked up ("robot", "frame", "joint", ...).
+        name: The name that was asked for.
+        available: The valid names.
+    """
+
+    kind = "item"
+
+    def __init__(self, name: str, available: Iterable[str] = ()) -> None:
+        self.name = name
+        self.available: list[str] = sorted(set(available))
+        super().__init__(name)
+
+    def __str__(self) -> str:
+        return f"unknown {self.kind} {self.name!r}; available: {_choices(self.available)}"
+
+
+class RobotNotFound(NotFound):
+    """No robot of that name is declared in ``robots/``."""
+
+    kind = "robot"
+
+
+class FrameNotFound(NotFound):
+    """The frame is not in the Pinocchio model (Pinocchio itself would return an index)."""
+
+    kind = "frame"
+
+
+class JointNotFound(NotFound):
+    """The joint is not in the Pinocchio model."""
+
+    kind = "joint"
+
+
+class ContactNotFound(NotFound):
+    """The contact is not declared for this robot."""
+
+    kind = "contact"
+
+
+class LinkNotFound(NotFound):
+    """The link is not in the robot description."""
+
+    kind = "link"
+
+
+class PathNotFound(NotFound):
+    """A sensor or actuator path that the simulator does not know."""
+
+    kind = "path"
+
+
+class ChoiceError(NotFound, ValueError):
+    """An option given as a string is not one of the accepted values."""
+
+    kind = "option value"
+
+    def __init__(self, option: str, name: str, available: Iterable[str]) -> None:
+        self.option = option
+        super().__init__(name, available)
+
+    def __str__(self) -> str:
+        choices = _choices(self.available)
+        return f"{self.option}={self.name!r} is not valid; choose one of {choices}"
+
+
+class ResourceNotFound(WbcError, FileNotFoundError):
+    """A file the robot needs (URDF, SRDF, mesh, data folder) cannot be found.
+
+    Attributes:
+        path: The path that was looked for.
+        hint: What to do about it.
+    """
+
+    def __init__(self, path: Any, hint: str = "") -> None:
+        self.path = str(path)
+        self.hint = hint
+        super().__init__(f"cannot find {self.path}" + (f": {hint}" if hint else ""))
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+class InvalidParameter(WbcError, ValueError):
+    """A numeric parameter is out of its valid range, non-finite, or of the wrong shape.
+
+    Attributes:
+        name: The parameter's name.
+        value: The value that was given.
+        reason: What the parameter must satisfy.
+    """
+
+    def __init__(self, name: str, value: Any, reason: str) -> None:
+        self.name = name
+        self.value = value
+        self.reason = reason
+        super().__init__(f"{name}={_short(value)}: {reason}")
+
+
+class InvalidGain(InvalidParameter):
+    """A gain is of the wrong shape, not symmetric, or not positive (semi)definite."""
+
+
+class InvalidState(InvalidParameter):
+    """A configuration or velocity is of the wrong size or holds NaN/inf."""
+
+
+class ConfigError(WbcError, ValueError):
+    """A configuration file or expression is malformed, names an unknown key, or is unsafe.
+
+    Attributes:
+        where: The file and line, or the key, where the problem is.
+    """
+
+    def __init__(self, message: str, where: str = "") -> None:
+        self.where = where
+        super().__init__(f"{where}: {message}" if where else message)
+
+
+class InfeasibleQP(WbcError):
+    """A quadratic program has no solution the solver could certify.
+
+    Attributes:
+        problem: The problem that failed (inspect it to see which constraint is the cause).
+        status: The solver's status string.
+    """
+
+    def __init__(self, message: str, problem: Any = None, status: str = "") -> None:
+        self.problem = problem
+        self.status = status
+        super().__init__(message)
+
+
+class SimulationDiverged(WbcError, FloatingPointError):
+    """The simulated state became non-finite or exploded.
+
+    Attributes:
+        time: Simulated time at which it happened [s].
+        joint: Name of the first joint whose state is bad.
+    """
+
+    def __init__(self, time: float, joint: str, detail: str = "") -> None:
+        self.time = time
+        self.joint = joint
+        super().__init__(
+            f"simulation diverged at t={time:.4f} s in joint {joint!r}"
+            + (f" ({detail})" if detail else "")
+        )
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def require_finite(name: str, value: Sequence[float] | Any) -> None:
+    """Raise :class:`InvalidParameter` unless every entry of ``value`` is finite.
+
+    Args:
+        name: Name used in the message.
+        value: Scalar or array-like.
+    """
+    import numpy as np
+
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise InvalidParameter(name, value, "must be finite (no NaN or inf)")
+
+
+def require_positive(name: str, value: float, *, allow_zero: bool = False) -> float:
+    """Return ``float(value)`` if it is finite and positive, else raise InvalidParameter.
+
+    Args:
+        name: Name used in the message.
+        value: The scalar to check.
+        allow_zero: Accept zero as well.
+    """
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as err:
+        raise InvalidParameter(name, value, "must be a number") from err
+    if not (x == x and abs(x) != float("inf")):
+        raise InvalidParameter(name, value, "must be finite (no NaN or inf)")
+    if x < 0 or (x == 0 and not allow_zero):
+        raise InvalidParameter(name, value, "must be >= 0" if allow_zero else "must be > 0")
+    return x
+
+
+class ConvergenceError(WbcError, ArithmeticError):
+    """An iterative computation (inverse kinematics, fitting) did not converge.
+
+    Attributes:
+        residual: The residual norm reached.
+        iterations: The number of iterations done.
+    """
+
+    def __init__(self, message: str, residual: float, iterations: int) -> None:
+        self.residual = residual
+        self.iterations = iterations
+        super().__init__(f"{message} (residual {residual:.3g} after {iterations} iterations)")

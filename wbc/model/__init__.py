@@ -1,0 +1,17 @@
+"""Robot models: loading, elastic joints, standing configurations, centroidal dynamics."""
+
+from .loading import build_robot, load_robot
+from .registry import ContactSpec, RobotSpec, list_robots, robot_spec
+from .robot import ContactSurface, ElasticJoint, Robot
+
+__all__ = [
+    "ContactSpec",
+    "ContactSurface",
+    "ElasticJoint",
+    "Robot",
+    "RobotSpec",
+    "build_robot",
+    "list_robots",
+    "load_robot",
+    "robot_spec",
+]

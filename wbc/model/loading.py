@@ -1,0 +1,248 @@
+"""Build :class:`Robot` objects from the registry or from URDF text."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import ConfigError, FrameNotFound, JointNotFound, ResourceNotFound
+from . import elastic as elastic_mod
+from .registry import ContactSpec, robot_spec
+from .robot import ContactSurface, ElasticJoint, Robot
+from .standing import compute_standing_configuration
+
+
+def load_robot(
+    name: str,
+    *,
+    locked_joints: Iterable[str] = (),
+    elastic: Sequence[Any] = (),
+    geometry: bool = True,
+) -> Robot:
+    """Load a robot declared in ``robots/``.
+
+    Args:
+        name: Registry name, e.g. ``"icub"`` or ``"talos"`` (see :func:`wbc.list_robots`).
+        locked_joints: Joints to lock at their standing value, on top of the declared ones.
+        elastic: Elastic additions, e.g.
+            ``[wbc.elastic.SeriesElastic("l_ankle_pitch", stiffness=5000.0)]`` or
+            ``[wbc.elastic.FlexibleLink("l_upper_arm", beam, segments=4)]``.
+        geometry: Load the visual and collision meshes (needed for visualization only).
+
+    Returns:
+        The robot, with ``q0`` (both soles flat on z = 0, CoM over the support polygon) and,
+        for robots with two feet, ``q0_left_foot`` (CoM over the left sole, right foot lifted).
+
+    Raises:
+        RobotNotFound: Unknown name (the message lists the declared robots).
+        JointNotFound: A locked joint or elastic addition names a joint not in the model.
+        ResourceNotFound: The URDF or SRDF is missing.
+    """
+    spec = robot_spec(name)
+    urdf_file = spec.urdf_path
+    if not urdf_file.is_file():
+        raise ResourceNotFound(urdf_file, f"declared by {spec.file}")
+    xml = urdf_file.read_text()
+    if elastic:
+        xml = elastic_mod.add_elasticity(xml, elastic)
+    srdf = spec.srdf_path
+    if srdf is not None and not srdf.is_file():
+        raise ResourceNotFound(srdf, f"declared by {spec.file}")
+    return build_robot(
+        xml,
+        name=spec.name,
+        floating_base=spec.floating_base,
+        contacts=spec.contacts,
+        locked_joints=(*spec.locked_joints, *locked_joints),
+        srdf=srdf,
+        standing_state=spec.standing_state,
+        swing_foot_lift=spec.swing_foot_lift,
+        package_dirs=spec.package_dirs,
+        geometry=geometry,
+        default_gains=spec.gains,
+    )
+
+
+def build_robot(
+    urdf: str,
+    *,
+    name: str,
+    floating_base: bool,
+    contacts: Sequence[ContactSpec] = (),
+    locked_joints: Iterable[str] = (),
+    srdf: Path | None = None,
+    standing_state: str = "",
+    q_reference: np.ndarray | None = None,
+    swing_foot_lift: float = 0.03,
+    package_dirs: Sequence[str] = (),
+    geometry: bool = True,
+    default_gains: Mapping[str, Any] | None = None,
+) -> Robot:
+    """Build a :class:`Robot` from URDF text (elastic annotations included).
+
+    Args:
+        urdf: URDF XML text; ``<wbc:elastic .../>`` elements mark passive joints
+            (see :mod:`wbc.model.elastic`).
+        name: Name given to the robot.
+        floating_base: Add a free-flyer root joint.
+        contacts: Contact surfaces; their frames must exist.
+        locked_joints: Joints to lock at their reference value.
+        srdf: SRDF file with the reference configuration ``standing_state``.
+        standing_state: Name of the SRDF group state, e.g. ``"half_sitting"``.
+        q_reference: Reference configuration of the full model (instead of the SRDF).
+        swing_foot_lift: Height of the lifted foot in the one-foot configuration [m].
+        package_dirs: Folders against which ``package://`` URIs resolve.
+        geometry: Load visual and collision geometry.
+        default_gains: Gain presets declared for the robot.
+
+    Raises:
+        JointNotFound: A locked joint is not in the model.
+        FrameNotFound: A contact frame is not in the model.
+        ConfigError: The URDF cannot be parsed or has joints wbc does not support.
+    """
+    try:
+        if floating_base:
+            model = pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())
+        else:
+            model = pin.buildModelFromXML(urdf)
+    except (RuntimeError, ValueError) as err:
+        raise ConfigError(f"Pinocchio cannot parse the URDF: {err}", where=name) from err
+    geoms: list[Any] = []
+    if geometry:
+        for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION):
+            try:
+                geoms.append(
+                    pin.buildGeomFromUrdfString(model, urdf, kind, package_dirs=list(package_dirs))
+                )
+            except (RuntimeError, ValueError) as err:
+                raise ResourceNotFound(f"meshes of {name}", str(err)) from err
+
+    if q_reference is None:
+        q_reference = pin.neutral(model)
+        if srdf is not None:
+            pin.loadReferenceConfigurations(model, str(srdf), False)
+            if standing_state:
+                if standing_state not in model.referenceConfigurations:
+                    raise ConfigError(
+                        f"SRDF has no group state {standing_state!r}; it has "
+                        f"{sorted(model.referenceConfigurations.keys())}",
+                        where=str(srdf),
+                    )
+                q_reference = np.array(model.referenceConfigurations[standing_state])
+    q_reference = np.asarray(q_reference, dtype=float)
+
+    lock_names = list(dict.fromkeys(locked_joints))
+    lock_ids = []
+    for joint in lock_names:
+        if not model.existJointName(joint):
+            raise JointNotFound(joint, list(model.names)[1:])
+        lock_ids.append(model.getJointId(joint))
+    if lock_ids:
+        full = model
+        if geoms:
+            model, geoms = pin.buildReducedModel(full, geoms, lock_ids, q_reference)
+        else:
+            model = pin.buildReducedModel(full, lock_ids, q_reference)
+        q_reference = q_reference[_kept_configuration_indices(full, lock_ids)]
+
+    annotations = elastic_mod.read_annotations(urdf)
+    elastic_joints = []
+    for joint, params in annotations.items():
+        if joint in lock_names:
+            continue
+        if not model.existJointName(joint):
+            raise JointNotFound(joint, list(model.names)[1:])
+        jid = model.getJointId(joint)
+        jmodel = model.joints[jid]
+        if jmodel.nq != 1 or jmodel.nv != 1:
+            raise ConfigError(f"elastic joint {joint!r} must have one degree of freedom", name)
+        elastic_joints.append(
+            ElasticJoint(
+                name=joint,
+                joint_id=int(jid),
+                idx_q=int(jmodel.idx_q),
+                idx_v=int(jmodel.idx_v),
+                stiffness=params.stiffness,
+                damping=params.damping,
+                rest=params.rest,
+            )
+        )
+    elastic_joints.sort(key=lambda e: e.idx_v)
+    elastic_names = {e.name for e in elastic_joints}
+
+    actuated = []
+    first = 2 if floating_base else 1
+    for jid in range(first, model.njoints):
+        jmodel = model.joints[jid]
+        joint = model.names[jid]
+        if joint in elastic_names:
+            continue
+        if jmodel.nq != 1 or jmodel.nv != 1:
+            raise ConfigError(
+                f"joint {joint!r} ({jmodel.shortname()}) is not supported: wbc handles "
+                "1-DoF revolute and prismatic joints below the root",
+                name,
+            )
+        actuated.append(joint)
+
+    surfaces = {}
+    for c in contacts:
+        if not model.existFrame(c.frame):
+            raise FrameNotFound(c.frame, [f.name for f in model.frames])
+        surfaces[c.name] = ContactSurface(
+            name=c.name,
+            frame=c.frame,
+            frame_id=int(model.getFrameId(c.frame)),
+            x_range=c.x,
+            y_range=c.y,
+            friction=c.friction,
+            torsional_friction=c.torsional_friction,
+        )
+
+    v_idx = np.array([model.joints[model.getJointId(j)].idx_v for j in actuated], dtype=int)
+    torque_limits = np.array(model.effortLimit)[v_idx] if len(v_idx) else np.zeros(0)
+    for e in elastic_joints:  # start the passive joints at rest
+        q_reference[e.idx_q] = e.rest
+
+    q0 = q_reference.copy()
+    q0_left = None
+    feet = list(surfaces.values())
+    frozen = [e.idx_v for e in elastic_joints]
+    if floating_base and len(feet) >= 1:
+        q0 = compute_standing_configuration(
+            model, q_reference, feet, [0.0] * len(feet), list(range(len(feet))), frozen
+        )
+        if len(feet) == 2:
+            q0_left = compute_standing_configuration(
+                model, q0, feet, [0.0, swing_foot_lift], [0], frozen
+            )
+    robot = Robot(
+        name=name,
+        model=model,
+        visual_model=geoms[0] if geoms else None,
+        collision_model=geoms[1] if geoms else None,
+        contacts=surfaces,
+        actuated_joints=tuple(actuated),
+        elastic_joints=tuple(elastic_joints),
+        torque_limits=torque_limits,
+        q0=q0,
+        q0_left_foot=q0_left,
+        floating_base=floating_base,
+        urdf=urdf,
+        package_dirs=tuple(package_dirs),
+        default_gains=dict(default_gains or {}),
+    )
+    return robot
+
+
+def _kept_configuration_indices(full: pin.Model, lock_ids: Sequence[int]) -> np.ndarray:
+    """Configuration indices of the full model that survive locking ``lock_ids``."""
+    drop: set[int] = set()
+    for jid in lock_ids:
+        j = full.joints[jid]
+        drop.update(range(j.idx_q, j.idx_q + j.nq))
+    return np.array([i for i in range(full.nq) if i not in drop], dtype=int)

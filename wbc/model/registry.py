@@ -1,0 +1,162 @@
+"""The robot registry: the declarations in ``robots/*.toml`` as frozen dataclasses."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import ConfigError, RobotNotFound
+from ..resources import data_dir, example_robot_data_dir
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on 3.10 only
+    import tomli as tomllib
+
+_ERD = "example-robot-data:"
+
+
+@dataclass(frozen=True)
+class ContactSpec:
+    """A declared contact surface (see :class:`wbc.model.robot.ContactSurface`)."""
+
+    name: str
+    frame: str
+    x: tuple[float, float]
+    y: tuple[float, float]
+    friction: float
+    torsional_friction: float
+    mesh: str = ""
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """One robot as declared in ``robots/<name>.toml``.
+
+    Attributes:
+        name: Registry name.
+        description: One line for humans.
+        urdf: URDF location: ``example-robot-data:<path>`` or a file name in ``urdf/``.
+        srdf: SRDF location (same syntax), or "".
+        standing_state: SRDF group state used as the standing configuration.
+        floating_base: Whether to add a free-flyer root joint.
+        locked_joints: Joints locked at their standing value.
+        contacts: Declared contact surfaces.
+        swing_foot_lift: Height of the lifted foot in the one-foot configuration [m].
+        gains: Gain presets declared for the robot (free-form tables).
+        file: The TOML file this was read from.
+    """
+
+    name: str
+    description: str
+    urdf: str
+    srdf: str
+    standing_state: str
+    floating_base: bool
+    locked_joints: tuple[str, ...]
+    contacts: tuple[ContactSpec, ...]
+    swing_foot_lift: float = 0.03
+    gains: dict[str, Any] = field(default_factory=dict, hash=False, compare=False)
+    file: str = ""
+
+    def resolve(self, location: str) -> Path:
+        """Turn a declared location (``urdf``, ``srdf``, ``mesh``) into a path."""
+        if location.startswith(_ERD):
+            return example_robot_data_dir() / location[len(_ERD) :]
+        return data_dir("urdf") / location
+
+    @property
+    def urdf_path(self) -> Path:
+        """Path of the URDF file."""
+        return self.resolve(self.urdf)
+
+    @property
+    def srdf_path(self) -> Path | None:
+        """Path of the SRDF file, or None."""
+        return self.resolve(self.srdf) if self.srdf else None
+
+    @property
+    def package_dirs(self) -> tuple[str, ...]:
+        """Folders against which ``package://`` URIs resolve."""
+        if self.urdf.startswith(_ERD):
+            return (str(example_robot_data_dir().parent),)
+        return (str(data_dir("urdf")),)
+
+
+_KEYS = {
+    "name",
+    "description",
+    "urdf",
+    "srdf",
+    "standing_state",
+    "floating_base",
+    "locked_joints",
+    "contacts",
+    "swing_foot_lift",
+    "gains",
+}
+_CONTACT_KEYS = {"frame", "x", "y", "friction", "torsional_friction", "mesh"}
+
+
+def list_robots() -> list[str]:
+    """Names of all robots declared in ``robots/``, sorted."""
+    return sorted(p.stem for p in data_dir("robots").glob("*.toml"))
+
+
+def robot_spec(name: str) -> RobotSpec:
+    """Read the declaration of robot ``name``.
+
+    Raises:
+        RobotNotFound: No ``robots/<name>.toml``; the message lists the declared robots.
+        ConfigError: The file is malformed or has an unknown key.
+    """
+    path = data_dir("robots") / f"{name}.toml"
+    if not isinstance(name, str) or not path.is_file():
+        raise RobotNotFound(str(name), list_robots())
+    try:
+        raw = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(str(err), where=str(path)) from err
+    unknown = set(raw) - _KEYS
+    if unknown:
+        raise ConfigError(f"unknown keys {sorted(unknown)}; valid: {sorted(_KEYS)}", str(path))
+    contacts = []
+    for cname, table in raw.get("contacts", {}).items():
+        bad = set(table) - _CONTACT_KEYS
+        if bad:
+            raise ConfigError(
+                f"contact {cname!r}: unknown keys {sorted(bad)}; valid: {sorted(_CONTACT_KEYS)}",
+                str(path),
+            )
+        try:
+            contacts.append(
+                ContactSpec(
+                    name=cname,
+                    frame=str(table.get("frame", cname)),
+                    x=(float(table["x"][0]), float(table["x"][1])),
+                    y=(float(table["y"][0]), float(table["y"][1])),
+                    friction=float(table["friction"]),
+                    torsional_friction=float(table.get("torsional_friction", 0.0)),
+                    mesh=str(table.get("mesh", "")),
+                )
+            )
+        except (KeyError, IndexError, TypeError, ValueError) as err:
+            raise ConfigError(f"contact {cname!r}: {err!r}", str(path)) from err
+    try:
+        return RobotSpec(
+            name=str(raw.get("name", name)),
+            description=str(raw.get("description", "")),
+            urdf=str(raw["urdf"]),
+            srdf=str(raw.get("srdf", "")),
+            standing_state=str(raw.get("standing_state", "")),
+            floating_base=bool(raw.get("floating_base", True)),
+            locked_joints=tuple(str(j) for j in raw.get("locked_joints", ())),
+            contacts=tuple(contacts),
+            swing_foot_lift=float(raw.get("swing_foot_lift", 0.03)),
+            gains=dict(raw.get("gains", {})),
+            file=str(path),
+        )
+    except KeyError as err:
+        raise ConfigError(f"missing key {err}", str(path)) from err
