@@ -1,0 +1,424 @@
+"""The fixed-step simulator: contacts, passive elastic joints, sensors and actuators.
+
+Every control period dt the actuator vector u (na,) is sampled once (zero-order hold), clipped
+to the torque limits, and the physics advances ``substeps`` steps of h = dt / substeps with
+semi-implicit (symplectic) Euler on the configuration manifold::
+
+    v_{n+1} = v_n + h a(q_n, v_n),        q_{n+1} = pin.integrate(q_n, h v_{n+1})
+
+where a solves the contact model's dynamics (see :mod:`wbc.simulation.contact_models`) under
+the generalized force τ = Sᵀ u + τ_elastic + τ_push.
+
+Elastic joints (τ = −k (q − q_rest) − d q̇) are integrated implicitly in stiffness and
+damping: the dynamics use a copy of the model whose armature has h·d + h²·k added on the
+elastic velocity indices, while the spring-damper force is applied at the current state. For
+an undamped joint this is symplectic Euler on a system whose inertia is M + h² K, stable for
+any stiffness (h² λ_max((M + h²K)⁻¹ K) < 1 < 4), with a frequency error
+ω_h = ω / √(1 + h²ω²) = ω (1 − O(h²ω²)) and no artificial damping.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import overload
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from ..exceptions import (
+    ChoiceError,
+    InvalidParameter,
+    PathNotFound,
+    SimulationDiverged,
+    require_positive,
+)
+from ..model.robot import Robot
+from .contact_models import CONTACT_MODELS, FrictionalContact, NoContact, RigidContact
+from .disturbances import Push, make_push, push_generalized_force
+from .sensors import SENSOR_PATTERNS, SensorSet, actuator_paths
+
+
+class Simulator:
+    """Fixed-step rigid-body simulator of a :class:`~wbc.model.robot.Robot`.
+
+    Args:
+        robot: The robot (treated as read-only; the simulator works on a copy of its model).
+        dt: Control period [s]: the actuator input is held constant over it.
+        substeps: Number of physics steps per control period (h = dt / substeps).
+        contact_model: "none" (free motion), "rigid" (soles welded to their placement at
+            reset) or "frictional" (unilateral Coulomb contacts at the sole corners).
+        q0: Initial configuration, shape (nq,); default ``robot.q0``.
+        v0: Initial velocity, shape (nv,); default zero.
+        contacts: Names of the active contacts, default all declared contacts, e.g.
+            ``("l_sole",)`` with ``q0=robot.q0_left_foot``. Ignored for "none".
+        gravity: Gravity vector [m/s²], shape (3,), world frame; default the model's. Tilt it
+            to simulate a slope.
+        max_velocity: Any |v_i| above this [rad/s or m/s] counts as a blow-up.
+        clip_torques: Clip the commanded torques to the URDF limits (off for idealized
+            studies, e.g. the paper's one-foot setting whose ankle torques exceed them).
+
+    Raises:
+        InvalidParameter: dt, substeps or max_velocity not positive, gravity not (3,) finite.
+        ChoiceError: Unknown contact model.
+        ContactNotFound: An unknown contact name.
+        InvalidState: q0 or v0 of the wrong size or non-finite.
+    """
+
+    #: Half-widths of the uniform random perturbation applied by ``reset(seed=...)`` to the
+    #: 1-DoF joint positions [rad] and velocities [rad/s] (the base is not perturbed).
+    perturbation = (0.01, 0.01)
+
+    def __init__(
+        self,
+        robot: Robot,
+        dt: float = 1e-3,
+        substeps: int = 1,
+        contact_model: str = "frictional",
+        q0: ArrayLike | None = None,
+        v0: ArrayLike | None = None,
+        contacts: Sequence[str] | None = None,
+        gravity: ArrayLike | None = None,
+        max_velocity: float = 1e3,
+        clip_torques: bool = True,
+    ) -> None:
+        self.robot = robot
+        self.dt = require_positive("dt", dt)
+        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)):
+            raise InvalidParameter("substeps", substeps, "must be a positive integer")
+        if substeps < 1:
+            raise InvalidParameter("substeps", substeps, "must be a positive integer")
+        self.substeps = int(substeps)
+        self.h = self.dt / self.substeps
+        self.max_velocity = require_positive("max_velocity", max_velocity)
+        if not isinstance(contact_model, str) or contact_model not in CONTACT_MODELS:
+            raise ChoiceError("contact_model", str(contact_model), CONTACT_MODELS)
+        self.contact_model = contact_model
+
+        declared = list(robot.contacts.values())
+        self.contact_names: tuple[str, ...] = tuple(c.name for c in declared)
+        names = self.contact_names if contacts is None else tuple(contacts)
+        robot.contact_list(names)  # raises ContactNotFound
+        self.active_contacts: tuple[str, ...] = () if contact_model == "none" else names
+        active = [self.contact_names.index(n) for n in self.active_contacts]
+
+        # Dynamics model: implicit springs as armature, optional gravity override.
+        model = pin.Model(robot.model)
+        if len(robot.elastic_joints):
+            armature = np.array(model.armature)
+            armature[robot.elastic_v] += self.h * robot.damping + self.h**2 * robot.stiffness
+            model.armature = armature
+        if gravity is not None:
+            g = np.asarray(gravity, dtype=float).reshape(-1)
+            if g.shape != (3,) or not np.all(np.isfinite(g)):
+                raise InvalidParameter("gravity", gravity, "must be a finite vector of shape (3,)")
+            model.gravity = pin.Motion(g, np.zeros(3))
+        self.model = model
+        self.data = model.createData()
+        self.gravity = np.array(model.gravity.linear)
+
+        self._contact: NoContact | RigidContact | FrictionalContact
+        if contact_model == "none":
+            self._contact = NoContact(model, len(declared))
+        elif contact_model == "rigid":
+            self._contact = RigidContact(model, declared, active, self.h)
+        else:
+            self._contact = FrictionalContact(model, declared, active)
+
+        limits = np.asarray(robot.torque_limits, dtype=float).copy()
+        limits[~np.isfinite(limits) | (limits <= 0)] = np.inf
+        if not clip_torques:
+            limits[:] = np.inf
+        self.torque_limits = limits
+        self._actuated_v = np.asarray(robot.actuated_v, dtype=int)
+        self._actuator_paths = actuator_paths(robot.name, robot.actuated_joints)
+        self._actuator_index = {p: i for i, p in enumerate(self._actuator_paths)}
+        self._v_joint = self._velocity_owners()
+
+        self.q_init, self.v_init = robot.check_state(robot.q0 if q0 is None else q0, v0)
+        self.pushes: list[Push] = []
+        self.sensors = SensorSet(self)
+        self._tau = np.zeros(model.nv)
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self, seed: int | None = None) -> None:
+        """Go back to the initial state at t = 0.
+
+        Args:
+            seed: If given, perturb the 1-DoF joint positions and velocities by uniform noise
+                of half-width :attr:`perturbation` (0.01 rad, 0.01 rad/s), reproducibly.
+                The rigid welds are re-targeted to the perturbed sole placements.
+        """
+        q, v = self.q_init.copy(), self.v_init.copy()
+        if seed is not None:
+            rng = np.random.default_rng(seed)
+            model = self.robot.model
+            first = 2 if self.robot.floating_base else 1
+            iq = [model.joints[j].idx_q for j in range(first, model.njoints)]
+            iv = [model.joints[j].idx_v for j in range(first, model.njoints)]
+            q[iq] += rng.uniform(-self.perturbation[0], self.perturbation[0], len(iq))
+            v[iv] += rng.uniform(-self.perturbation[1], self.perturbation[1], len(iv))
+        self._q, self._v = q, v
+        self._steps = 0
+        self._u = np.zeros(self.robot.na)
+        self.clipped = np.zeros(self.robot.na, dtype=bool)
+        self.clip_count = 0
+        self.iterations = 0
+        self._contact.reset(q)
+        self._wrenches = self._contact.wrenches
+
+    def set_state(self, q: ArrayLike, v: ArrayLike | None = None) -> None:
+        """Overwrite the state (time, weld targets and pushes are kept).
+
+        Raises:
+            InvalidState: Wrong size or non-finite.
+        """
+        self._q, self._v = self.robot.check_state(q, v)
+
+    @property
+    def q(self) -> np.ndarray:
+        """Configuration, shape (nq,) (a copy)."""
+        return self._q.copy()
+
+    @property
+    def v(self) -> np.ndarray:
+        """Generalized velocity, shape (nv,) (a copy; base part in the LOCAL frame)."""
+        return self._v.copy()
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s] (step count × dt, so it does not accumulate round-off)."""
+        return self._steps * self.dt
+
+    @property
+    def steps(self) -> int:
+        """Number of control periods simulated since reset."""
+        return self._steps
+
+    @property
+    def na(self) -> int:
+        """Actuator vector size."""
+        return self.robot.na
+
+    @property
+    def applied_torque(self) -> np.ndarray:
+        """Actuator torques applied over the last period (after clipping), shape (na,) [N·m]."""
+        return self._u.copy()
+
+    @property
+    def contact_wrenches_array(self) -> np.ndarray:
+        """Contact wrenches of the last period, shape (n_declared, 6), LOCAL_WORLD_ALIGNED.
+
+        Rows follow :attr:`contact_names`; each is [force; torque] [N, N·m] at the contact
+        frame origin, averaged over the substeps; zero rows for inactive contacts.
+        """
+        return self._wrenches
+
+    @property
+    def contact_wrenches(self) -> dict[str, np.ndarray]:
+        """Contact wrench by name, each shape (6,) (see :attr:`contact_wrenches_array`)."""
+        w = self.contact_wrenches_array
+        return {name: w[i].copy() for i, name in enumerate(self.contact_names)}
+
+    def weld_targets(self) -> dict[str, pin.SE3]:
+        """World placements the rigid model welds the active soles to (rigid model only)."""
+        if not isinstance(self._contact, RigidContact):
+            return {}
+        return dict(zip(self.active_contacts, self._contact.targets(), strict=True))
+
+    def joint_torques(self) -> np.ndarray:
+        """Torque acting on each velocity index from motors and springs, shape (nv,) [N·m].
+
+        Actuated joints: the clipped motor torque of the last period. Elastic joints: the
+        spring-damper torque −k (q − q_rest) − d q̇ at the current state.
+        """
+        tau = self.robot.elastic_torque(self._q, self._v)
+        tau[self._actuated_v] = self._u
+        return tau
+
+    # ------------------------------------------------------------------ paths
+    def sensor(self, path: str) -> int:
+        """Register a sensor path and return its index in :meth:`sense`'s vector.
+
+        Registering the same path twice returns the same index. See
+        :mod:`wbc.simulation.sensors` for the path grammar.
+
+        Raises:
+            PathNotFound: Unknown path, with the valid choices.
+        """
+        return self.sensors.register(path)
+
+    def actuator(self, path: str) -> int:
+        """Index of the actuator ``<robot>.<joint>.torque`` in the actuator vector (na,).
+
+        Raises:
+            PathNotFound: Not an actuated joint's torque path (the valid ones are listed).
+        """
+        try:
+            return self._actuator_index[path]
+        except (KeyError, TypeError):
+            raise PathNotFound(str(path), self._actuator_paths) from None
+
+    @property
+    def sensor_paths(self) -> list[str]:
+        """Registered sensor paths in sensor-vector order."""
+        return self.sensors.paths
+
+    @property
+    def actuator_paths(self) -> list[str]:
+        """Actuator paths in actuator-vector order."""
+        return list(self._actuator_paths)
+
+    @staticmethod
+    def sensor_patterns() -> tuple[str, ...]:
+        """The sensor path patterns."""
+        return SENSOR_PATTERNS
+
+    def sense(self) -> np.ndarray:
+        """Values of the registered sensors at the current state, in registration order."""
+        return self.sensors.read()
+
+    def read(self, path: str) -> float:
+        """Value of one sensor path at the current state (without registering it)."""
+        return float(self.sensors.read([self.sensors.parse(path)])[0])
+
+    # ------------------------------------------------------------------ disturbances
+    def add_push(
+        self,
+        frame: str,
+        force: ArrayLike,
+        torque: ArrayLike | None = None,
+        start: float = 0.0,
+        duration: float = 0.1,
+    ) -> Push:
+        """Apply an external wrench on ``frame`` over [start, start + duration).
+
+        Args:
+            frame: Frame name.
+            force: Force [N], shape (3,), world axes, at the frame origin.
+            torque: Torque [N·m], shape (3,), world axes; default zero.
+            start: Start time [s].
+            duration: Duration [s].
+
+        Raises:
+            FrameNotFound: Unknown frame.
+            InvalidParameter: Bad vector, start or duration.
+        """
+        push = make_push(frame, self.robot.frame_id(frame), force, torque, start, duration)
+        self.pushes.append(push)
+        return push
+
+    def clear_pushes(self) -> None:
+        """Remove every push."""
+        self.pushes.clear()
+
+    # ------------------------------------------------------------------ stepping
+    @overload
+    def actuate(self) -> np.ndarray: ...
+
+    @overload
+    def actuate(self, u: ArrayLike) -> None: ...
+
+    def actuate(self, u: ArrayLike | None = None) -> np.ndarray | None:
+        """Without argument, a zero actuator vector (na,); with ``u``, apply it for one dt.
+
+        ``u`` [N·m], shape (na,) in :attr:`actuator_paths` order, is clipped to the torque
+        limits (:attr:`clipped` says which entries were clipped this period,
+        :attr:`clip_count` counts the periods with clipping since reset) and held while the
+        physics advances ``substeps`` steps.
+
+        Raises:
+            InvalidParameter: ``u`` of the wrong length or non-finite.
+            SimulationDiverged: The state became non-finite or |v| exceeded max_velocity;
+                the simulator keeps the last good state.
+        """
+        if u is None:
+            return np.zeros(self.robot.na)
+        cmd = np.asarray(u, dtype=float).reshape(-1)
+        if cmd.shape != (self.robot.na,):
+            raise InvalidParameter("u", u, f"must have shape ({self.robot.na},)")
+        if not np.all(np.isfinite(cmd)):
+            raise InvalidParameter("u", u, "must be finite (no NaN or inf)")
+        lim = self.torque_limits
+        applied = np.clip(cmd, -lim, lim)
+        self.clipped = applied != cmd
+        if self.clipped.any():
+            self.clip_count += 1
+        self._u = applied
+        self._advance(applied)
+        return None
+
+    def step(self, u: ArrayLike) -> None:
+        """Alias of :meth:`actuate` with an input: apply ``u`` for one dt."""
+        self.actuate(u)
+
+    def _advance(self, u: np.ndarray) -> None:
+        robot, model, h = self.robot, self.model, self.h
+        q, v = self._q, self._v
+        tau = self._tau
+        contact = self._contact
+        wrench_sum = None if self.substeps == 1 else np.zeros_like(contact.wrenches)
+        iterations = 0
+        elastic = len(robot.elastic_joints) > 0
+        for sub in range(self.substeps):
+            tau[:] = 0.0
+            tau[self._actuated_v] = u
+            if elastic:
+                tau[robot.elastic_v] = -robot.stiffness * (q[robot.elastic_q] - robot.rest) - (
+                    robot.damping * v[robot.elastic_v]
+                )
+            if self.pushes:
+                t = self.time + sub * h
+                extra = push_generalized_force(model, self.data, q, self.pushes, t)
+                if extra is not None:
+                    tau += extra
+            v_next = contact.step(h, q, v, tau)
+            q_next = pin.integrate(model, q, h * v_next)
+            self._check(q_next, v_next, (sub + 1) * h)
+            q, v = q_next, v_next
+            iterations += contact.iterations
+            if wrench_sum is not None:
+                wrench_sum += contact.wrenches
+        self._q, self._v = q, v
+        self._steps += 1
+        self.iterations = iterations
+        if wrench_sum is not None:
+            self._wrenches = wrench_sum / self.substeps
+
+    def _check(self, q: np.ndarray, v: np.ndarray, elapsed: float) -> None:
+        vmax = self.max_velocity
+        if np.isfinite(q).all() and float(np.abs(v).max(initial=0.0)) <= vmax:
+            return
+        t = self.time + elapsed
+        bad_v = np.flatnonzero(~np.isfinite(v) | (np.abs(v) > vmax))
+        if bad_v.size:
+            i = int(bad_v[0])
+            raise SimulationDiverged(t, self._v_joint[i], f"v[{i}]={v[i]:.3g}, limit {vmax:g}")
+        bad_q = int(np.flatnonzero(~np.isfinite(q))[0])
+        joint = self._q_joint(bad_q)
+        raise SimulationDiverged(t, joint, f"q[{bad_q}] is not finite")
+
+    def _velocity_owners(self) -> list[str]:
+        model = self.robot.model
+        owners = [""] * model.nv
+        for jid in range(1, model.njoints):
+            j = model.joints[jid]
+            for k in range(j.idx_v, j.idx_v + j.nv):
+                owners[k] = model.names[jid]
+        return owners
+
+    def _q_joint(self, iq: int) -> str:
+        model = self.robot.model
+        for jid in range(1, model.njoints):
+            j = model.joints[jid]
+            if j.idx_q <= iq < j.idx_q + j.nq:
+                return str(model.names[jid])
+        return "?"
+
+    def __repr__(self) -> str:
+        return (
+            f"Simulator(robot={self.robot.name!r}, dt={self.dt:g}, substeps={self.substeps}, "
+            f"contact_model={self.contact_model!r}, contacts={list(self.active_contacts)}, "
+            f"t={self.time:.4f})"
+        )
