@@ -1,10 +1,15 @@
-"""The ``wbc`` command line."""
+"""The ``wbc`` command line: ``wbc balance``, ``wbc stability``, ``wbc info``."""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from .exceptions import WbcError
 
@@ -18,13 +23,190 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_outputs(args: argparse.Namespace, *names: str) -> None:
+    """Fail before any work when an output file cannot be written."""
+    from .visualization.output import check_writable
+
+    for name in names:
+        path = getattr(args, name, None)
+        if path:
+            check_writable(path)
+
+
+def _write_json(path: str, payload: Any) -> None:
+    Path(path).write_text(json.dumps(payload, indent=2, default=_json_default) + "\n")
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serializable: {type(value).__name__}")
+
+
+def _cmd_balance(args: argparse.Namespace) -> int:
+    from .experiments.balance import BalanceSpec, build_robot_for, run_balance
+
+    _check_outputs(args, "json", "plot", "record")
+    spec = BalanceSpec(
+        robot=args.robot,
+        contacts=args.contacts,
+        law=args.law,
+        gains=args.gains,
+        amplitude=args.amplitude,
+        frequency=args.frequency,
+        duration=args.duration,
+        sim=args.sim,
+        seed=args.seed,
+        elastic_ankles=args.elastic_ankles,
+    )
+    robot = build_robot_for(spec, geometry=bool(args.viz or args.record))
+    viewer = None
+    if args.viz:
+        from .visualization import Viewer
+
+        viewer = Viewer(robot)
+        print(f"meshcat viewer: {viewer.url}")
+    result = run_balance(
+        spec, robot=robot, keep_series=bool(args.plot or args.record), viewer=viewer
+    )
+    _print_summary(result)
+    if args.json:
+        _write_json(args.json, result.to_json())
+    if args.record:
+        from .visualization import record_html
+
+        series = result.series
+        record_html(robot, series["time"], series["q"], args.record)
+        print(f"replay written to {args.record}")
+    if args.plot:
+        from .visualization import plot_balance
+
+        series = result.series
+        plot_balance(
+            {
+                "time": series["time"],
+                "com": series["com"],
+                "com_ref": series["com_ref"],
+                "tau": series["tau"],
+            },
+            args.plot,
+        )
+        print(f"plot written to {args.plot}")
+    if viewer is not None:
+        viewer.close()
+    return 1 if (result.diverged or result.fell) else 0
+
+
+def _print_summary(result: Any) -> None:
+    spec = result.spec
+    rows = [
+        ("robot / contacts / law", f"{spec['robot']} / {spec['contacts']} / {spec['law']}"),
+        ("simulator", f"{spec['sim']}, {result.duration_s:.2f} s simulated"),
+        (
+            "CoM reference",
+            f"{spec['amplitude']} m, {spec['frequency']} Hz along {spec['axis']}",
+        ),
+        ("CoM error RMS / max", f"{result.com_rms_m * 1e3:.3f} / {result.com_max_m * 1e3:.3f} mm"),
+        ("max joint error", f"{result.joint_error_max_rad:.4f} rad"),
+        (
+            "max foot slip / lift",
+            f"{result.foot_slip_max_m * 1e3:.3f} / {result.foot_lift_max_m * 1e3:.3f} mm",
+        ),
+        ("QP statuses", ", ".join(f"{k}={v}" for k, v in sorted(result.qp_status_counts.items()))),
+        ("median controller tick", f"{result.tick_median_us:.0f} µs"),
+        ("real-time factor", f"{result.realtime_factor:.2f}"),
+        (
+            "fell / diverged",
+            f"{result.fell} / {result.diverged}"
+            + (f" at t={result.diverged_at_s:.3f} s" if result.diverged else ""),
+        ),
+    ]
+    width = max(len(k) for k, _ in rows)
+    for key, value in rows:
+        print(f"{key:<{width}}  {value}")
+
+
+def _cmd_stability(args: argparse.Namespace) -> int:
+    from .analysis.linearization import linearize
+    from .controllers import momentum_balance
+    from .model import load_robot
+
+    _check_outputs(args, "json")
+    robot = load_robot(args.robot, geometry=False)
+    names = list(robot.contacts)
+    contacts = tuple(names) if args.contacts == "two-feet" else (names[0],)
+    controller = momentum_balance(robot, contacts, law=args.law, gains=args.gains)
+    lin = linearize(controller)
+    ev = lin.eigenvalues
+    print(
+        f"{args.robot} {args.contacts} law={args.law} gains={controller.gains.name}: "
+        f"{lin.n_states} states, max real part {lin.max_real:+.4g} 1/s "
+        f"({'stable' if lin.max_real < -1e-6 else 'not asymptotically stable'}), "
+        f"{lin.elapsed:.2f} s"
+    )
+    for value in ev[: args.show]:
+        print(f"  {value.real:+.5f} {value.imag:+.5f}j")
+    if args.json:
+        _write_json(
+            args.json,
+            {
+                "eigenvalues": [[float(e.real), float(e.imag)] for e in ev],
+                "max_real": lin.max_real,
+                "n_states": lin.n_states,
+                "robot": args.robot,
+                "contacts": args.contacts,
+                "law": args.law,
+                "gains": controller.gains.name,
+                "elapsed_s": lin.elapsed,
+            },
+        )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``wbc`` command."""
+    from .controllers import LAWS
+    from .experiments.balance import CONTACT_SETS, SIMULATORS
+
     parser = argparse.ArgumentParser(prog="wbc", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
+
     info = sub.add_parser("info", help="print a robot's summary")
     info.add_argument("robot", nargs="?", default="all", help="robot name, or 'all'")
     info.set_defaults(func=_cmd_info)
+
+    bal = sub.add_parser("balance", help="momentum-based balancing in the embedded simulator")
+    bal.add_argument("--robot", default="icub")
+    bal.add_argument("--contacts", choices=CONTACT_SETS, default="two-feet")
+    bal.add_argument("--law", choices=LAWS, default="default")
+    bal.add_argument("--gains", default=None, help="preset name or TOML file")
+    bal.add_argument("--amplitude", type=float, default=0.03, help="CoM sinusoid [m]")
+    bal.add_argument("--frequency", type=float, default=0.3, help="CoM sinusoid [Hz]")
+    bal.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
+    bal.add_argument("--sim", choices=SIMULATORS, default="frictional")
+    bal.add_argument("--seed", type=int, default=None, help="perturb the initial state")
+    bal.add_argument(
+        "--elastic-ankles",
+        type=float,
+        default=None,
+        help="series-elastic ankle pitch joints of this stiffness [N·m/rad]",
+    )
+    bal.add_argument("--json", default=None, help="write the summary as JSON")
+    bal.add_argument("--viz", action="store_true", help="show the run live in meshcat")
+    bal.add_argument("--record", default=None, help="write an offline HTML replay")
+    bal.add_argument("--plot", default=None, help="write a PNG of the run")
+    bal.set_defaults(func=_cmd_balance)
+
+    stab = sub.add_parser("stability", help="eigenvalues of the linearized closed loop")
+    stab.add_argument("--robot", default="icub")
+    stab.add_argument("--contacts", choices=CONTACT_SETS, default="left-foot")
+    stab.add_argument("--law", choices=LAWS, default="default")
+    stab.add_argument("--gains", default=None, help="preset name or TOML file")
+    stab.add_argument("--json", default=None)
+    stab.add_argument("--show", type=int, default=8, help="eigenvalues to print")
+    stab.set_defaults(func=_cmd_stability)
     return parser
 
 

@@ -63,7 +63,9 @@ def load_robot(
         swing_foot_lift=spec.swing_foot_lift,
         package_dirs=spec.package_dirs,
         geometry=geometry,
-        default_gains=spec.gains,
+        gain_presets=spec.gains,
+        joint_groups=spec.joint_groups,
+        contact_legs=spec.contact_legs,
     )
 
 
@@ -80,7 +82,9 @@ def build_robot(
     swing_foot_lift: float = 0.03,
     package_dirs: Sequence[str] = (),
     geometry: bool = True,
-    default_gains: Mapping[str, Any] | None = None,
+    gain_presets: Mapping[str, Any] | None = None,
+    joint_groups: Mapping[str, Sequence[str]] | None = None,
+    contact_legs: Mapping[str, str] | None = None,
 ) -> Robot:
     """Build a :class:`Robot` from URDF text (elastic annotations included).
 
@@ -97,7 +101,9 @@ def build_robot(
         swing_foot_lift: Height of the lifted foot in the one-foot configuration [m].
         package_dirs: Folders against which ``package://`` URIs resolve.
         geometry: Load visual and collision geometry.
-        default_gains: Gain presets declared for the robot.
+        gain_presets: Gain presets declared for the robot.
+        joint_groups: Named groups of joints used by the gain presets.
+        contact_legs: The joint group carrying each contact.
 
     Raises:
         JointNotFound: A locked joint is not in the model.
@@ -234,7 +240,9 @@ def build_robot(
         floating_base=floating_base,
         urdf=urdf,
         package_dirs=tuple(package_dirs),
-        default_gains=dict(default_gains or {}),
+        gain_presets=dict(gain_presets or {}),
+        joint_groups={k: tuple(v) for k, v in (joint_groups or {}).items()},
+        contact_legs=dict(contact_legs or {}),
     )
     return robot
 

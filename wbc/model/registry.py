@@ -45,7 +45,9 @@ class RobotSpec:
         locked_joints: Joints locked at their standing value.
         contacts: Declared contact surfaces.
         swing_foot_lift: Height of the lifted foot in the one-foot configuration [m].
-        gains: Gain presets declared for the robot (free-form tables).
+        gains: Gain presets declared for the robot (see :mod:`wbc.controllers.gains`).
+        joint_groups: Named groups of joints used by the gain presets.
+        contact_legs: The joint group (leg) that carries each contact.
         file: The TOML file this was read from.
     """
 
@@ -59,6 +61,10 @@ class RobotSpec:
     contacts: tuple[ContactSpec, ...]
     swing_foot_lift: float = 0.03
     gains: dict[str, Any] = field(default_factory=dict, hash=False, compare=False)
+    joint_groups: dict[str, tuple[str, ...]] = field(
+        default_factory=dict, hash=False, compare=False
+    )
+    contact_legs: dict[str, str] = field(default_factory=dict, hash=False, compare=False)
     file: str = ""
 
     def resolve(self, location: str) -> Path:
@@ -96,6 +102,8 @@ _KEYS = {
     "contacts",
     "swing_foot_lift",
     "gains",
+    "joint_groups",
+    "contact_legs",
 }
 _CONTACT_KEYS = {"frame", "x", "y", "friction", "torsional_friction", "mesh"}
 
@@ -156,6 +164,8 @@ def robot_spec(name: str) -> RobotSpec:
             contacts=tuple(contacts),
             swing_foot_lift=float(raw.get("swing_foot_lift", 0.03)),
             gains=dict(raw.get("gains", {})),
+            joint_groups={k: tuple(v) for k, v in raw.get("joint_groups", {}).items()},
+            contact_legs={str(k): str(v) for k, v in raw.get("contact_legs", {}).items()},
             file=str(path),
         )
     except KeyError as err:

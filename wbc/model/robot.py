@@ -98,7 +98,9 @@ class Robot:
         floating_base: Whether the root joint is a free flyer.
         urdf: The URDF text the model was built from (elastic annotations included).
         package_dirs: Folders that ``package://`` mesh URIs resolve against.
-        default_gains: The robot's declared gain presets (from ``robots/``), possibly empty.
+        gain_presets: The robot's declared gain presets (from ``robots/``), possibly empty.
+        joint_groups: Named groups of joints (legs, arms, torso) used by gain presets.
+        contact_legs: The joint group carrying each contact (for stance/swing gains).
     """
 
     name: str
@@ -114,7 +116,9 @@ class Robot:
     floating_base: bool
     urdf: str = ""
     package_dirs: tuple[str, ...] = ()
-    default_gains: Mapping[str, Any] = field(default_factory=dict)
+    gain_presets: Mapping[str, Any] = field(default_factory=dict)
+    joint_groups: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    contact_legs: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         model = self.model

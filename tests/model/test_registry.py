@@ -1,0 +1,222 @@
+"""The robot registry is consistent and its robots stand as declared."""
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import wbc
+from wbc.model import list_robots, robot_spec
+from wbc.model.loading import build_robot
+
+
+@pytest.fixture(scope="module", params=list_robots())
+def robot(request):
+    return wbc.load_robot(request.param, geometry=False)
+
+
+def test_registry_lists_declared_robots():
+    assert {"icub", "talos"} <= set(list_robots())
+
+
+@pytest.mark.parametrize("name", list_robots())
+def test_every_declared_file_and_frame_exists(name):
+    spec = robot_spec(name)
+    assert spec.urdf_path.is_file()
+    if spec.srdf:
+        assert spec.srdf_path.is_file()
+    model = pin.buildModelFromUrdf(str(spec.urdf_path))
+    for joint in spec.locked_joints:
+        assert model.existJointName(joint), joint
+    for contact in spec.contacts:
+        assert model.existFrame(contact.frame), contact.frame
+        assert contact.x[0] < contact.x[1] and contact.y[0] < contact.y[1]
+        assert contact.friction > 0 and contact.torsional_friction >= 0
+        if contact.mesh:
+            assert spec.resolve(contact.mesh).is_file()
+
+
+def test_icub_is_the_papers_23_dof_model():
+    robot = wbc.load_robot("icub", geometry=False)
+    assert robot.nv == 29 and robot.na == 23
+    assert not any("wrist" in j for j in robot.actuated_joints)
+    assert robot.torque_limits.shape == (23,) and np.all(robot.torque_limits > 0)
+
+
+def _sole_state(robot, q):
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    com = pin.centerOfMass(robot.model, data, q)
+    return data, com
+
+
+def _cross2(a, b):
+    return a[0] * b[1] - a[1] * b[0]
+
+
+def _inside_convex_polygon(point, corners):
+    """Point-in-polygon for counter-clockwise convex corners (n, 2)."""
+    n = len(corners)
+    for i in range(n):
+        a, b = corners[i], corners[(i + 1) % n]
+        if _cross2(b - a, point - a) < 0:
+            return False
+    return True
+
+
+def _convex_hull(points):
+    pts = sorted(map(tuple, points))
+    lower, upper = [], []
+    for p in pts:
+        while (
+            len(lower) >= 2
+            and _cross2(np.subtract(lower[-1], lower[-2]), np.subtract(p, lower[-2])) <= 0
+        ):
+            lower.pop()
+        lower.append(p)
+    for p in reversed(pts):
+        while (
+            len(upper) >= 2
+            and _cross2(np.subtract(upper[-1], upper[-2]), np.subtract(p, upper[-2])) <= 0
+        ):
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def test_standing_configuration_soles_flat_and_com_inside(robot):
+    data, com = _sole_state(robot, robot.q0)
+    corners = []
+    for contact in robot.contacts.values():
+        placement = data.oMf[contact.frame_id]
+        world = contact.corners() @ placement.rotation.T + placement.translation
+        np.testing.assert_allclose(world[:, 2], 0.0, atol=1e-6)
+        corners.append(world[:, :2])
+    hull = _convex_hull(np.vstack(corners))
+    assert _inside_convex_polygon(com[:2], hull)
+    assert com[2] > 0.3
+
+
+def test_one_foot_configuration(robot):
+    left, right = list(robot.contacts.values())
+    data, com = _sole_state(robot, robot.q0_left_foot)
+    pl, pr = data.oMf[left.frame_id], data.oMf[right.frame_id]
+    np.testing.assert_allclose(
+        (left.corners() @ pl.rotation.T + pl.translation)[:, 2], 0, atol=1e-6
+    )
+    lifted = right.corners() @ pr.rotation.T + pr.translation
+    np.testing.assert_allclose(lifted[:, 2], robot_spec(robot.name).swing_foot_lift, atol=1e-6)
+    sole = left.corners() @ pl.rotation.T + pl.translation
+    assert _inside_convex_polygon(com[:2], sole[:, :2])
+    centre = pl.act(left.center)
+    np.testing.assert_allclose(com[:2], centre[:2], atol=1e-6)
+
+
+def _collada_vertices(path):
+    root = ET.parse(path).getroot()
+    ns = root.tag.split("}")[0] + "}"
+    up = root.find(f"{ns}asset/{ns}up_axis")
+    arrays = [
+        np.array(e.text.split(), float).reshape(-1, 3)
+        for e in root.iter(f"{ns}float_array")
+        if "position" in e.get("id", "")
+    ]
+    pts = np.vstack(arrays)
+    if up is not None and up.text.strip() == "Y_UP":
+        pts = pts @ np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0.0]]).T
+    return pts
+
+
+def test_icub_sole_rectangles_match_the_foot_meshes():
+    """The declared rectangles are the measured bottom of the collision meshes (±2 mm)."""
+    spec = robot_spec("icub")
+    robot = wbc.load_robot("icub", geometry=True)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.q0)
+    geom_data = robot.collision_model.createData()
+    pin.updateGeometryPlacements(robot.model, data, robot.collision_model, geom_data)
+    for declared in spec.contacts:
+        contact = robot.contact(declared.name)
+        mesh = spec.resolve(declared.mesh)
+        index = next(
+            i
+            for i, g in enumerate(robot.collision_model.geometryObjects)
+            if g.meshPath.endswith(mesh.name)
+        )
+        local = _collada_vertices(mesh)
+        world = local @ geom_data.oMg[index].rotation.T + geom_data.oMg[index].translation
+        sole = data.oMf[contact.frame_id]
+        in_sole = (world - sole.translation) @ sole.rotation
+        assert abs(in_sole[:, 2].min()) < 1e-3  # the sole plane is the mesh's bottom
+        np.testing.assert_allclose(in_sole[:, 0].min(), contact.x_range[0], atol=2e-3)
+        np.testing.assert_allclose(in_sole[:, 0].max(), contact.x_range[1], atol=2e-3)
+        np.testing.assert_allclose(in_sole[:, 1].min(), contact.y_range[0], atol=2e-3)
+        np.testing.assert_allclose(in_sole[:, 1].max(), contact.y_range[1], atol=2e-3)
+
+
+def test_geometry_is_loaded_for_visualization():
+    robot = wbc.load_robot("icub")
+    assert robot.visual_model.ngeoms > 10
+    assert all(g.meshPath for g in robot.visual_model.geometryObjects)
+
+
+# ---------------------------------------------------------------- bad input
+def test_unknown_robot_lists_choices():
+    with pytest.raises(wbc.RobotNotFound) as err:
+        wbc.load_robot("icbu")
+    assert "icub" in str(err.value) and "icbu" in str(err.value)
+    assert isinstance(err.value, wbc.WbcError)
+
+
+def test_unknown_locked_joint():
+    with pytest.raises(wbc.JointNotFound, match="l_knees") as err:
+        wbc.load_robot("icub", locked_joints=["l_knees"], geometry=False)
+    assert "l_knee" in err.value.available
+
+
+def test_extra_locked_joint_reduces_the_model():
+    robot = wbc.load_robot("icub", locked_joints=["torso_yaw"], geometry=False)
+    assert robot.nv == 28 and "torso_yaw" not in robot.actuated_joints
+
+
+def test_unknown_contact_frame():
+    spec = robot_spec("icub")
+    bad = wbc.model.ContactSpec("foot", "l_sol", (0, 1), (0, 1), 0.5, 0.0)
+    with pytest.raises(wbc.FrameNotFound, match="l_sol") as err:
+        build_robot(
+            spec.urdf_path.read_text(),
+            name="x",
+            floating_base=True,
+            contacts=[bad],
+            geometry=False,
+        )
+    assert "l_sole" in err.value.available
+
+
+def test_missing_urdf(tmp_path, monkeypatch):
+    (tmp_path / "ghost.toml").write_text('name = "ghost"\nurdf = "ghost.urdf"\n')
+    import wbc.model.registry as registry
+
+    monkeypatch.setattr(registry, "data_dir", lambda name: tmp_path)
+    with pytest.raises(wbc.ResourceNotFound, match=r"ghost\.urdf"):
+        wbc.load_robot("ghost")
+
+
+def test_registry_file_with_unknown_key(tmp_path, monkeypatch):
+    (tmp_path / "typo.toml").write_text('name = "typo"\nurdf = "x.urdf"\nfloting_base = true\n')
+    import wbc.model.registry as registry
+
+    monkeypatch.setattr(registry, "data_dir", lambda name: tmp_path)
+    with pytest.raises(wbc.ConfigError, match="floting_base"):
+        robot_spec("typo")
+
+
+def test_nan_state_is_rejected():
+    robot = wbc.load_robot("icub", geometry=False)
+    q = robot.q0.copy()
+    q[10] = np.nan
+    with pytest.raises(wbc.InvalidState, match="finite"):
+        robot.check_state(q)
+    with pytest.raises(wbc.InvalidState, match="shape"):
+        robot.check_state(q[:5])

@@ -1,0 +1,114 @@
+"""Linear constraints on a contact wrench: friction pyramid, unilaterality, CoP, torsion."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..exceptions import InvalidParameter
+from ..model.robot import ContactSurface
+from .records import Inequality
+
+
+@dataclass(frozen=True)
+class ContactWrenchConstraint:
+    """Admissible wrenches of a flat rectangular contact, as G_local w ≤ h.
+
+    The wrench w = (f, τ) acts at the contact frame origin. In the contact frame (z along the
+    sole normal) it must satisfy:
+
+    * unilaterality: f_z ≥ f_min;
+    * friction pyramid inscribed in the Coulomb cone with ``facets`` faces:
+      cos θ_i f_x + sin θ_i f_y ≤ μ cos(π/facets) f_z, θ_i = 2π i/facets;
+    * centre of pressure inside the sole shrunk by ``cop_margin``:
+      x_min + m ≤ −τ_y/f_z ≤ x_max − m and y_min + m ≤ τ_x/f_z ≤ y_max − m;
+    * torsional friction |τ_z| ≤ μ_t f_z.
+
+    Attributes:
+        contact: The contact surface.
+        G_local: The constraint matrix in the contact frame, shape (n_rows, 6).
+        upper: The bound h, shape (n_rows,).
+        facets: Number of pyramid faces (≥ 4).
+        min_normal_force: f_min [N].
+        cop_margin: Margin m inside the sole rectangle [m].
+    """
+
+    contact: ContactSurface
+    facets: int = 4
+    min_normal_force: float = 10.0
+    cop_margin: float = 0.005
+    G_local: np.ndarray = field(init=False, repr=False, compare=False)
+    upper: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.facets, int) or self.facets < 4:
+            raise InvalidParameter("facets", self.facets, "must be an integer >= 4")
+        if not (math.isfinite(self.min_normal_force) and self.min_normal_force >= 0):
+            raise InvalidParameter("min_normal_force", self.min_normal_force, "must be >= 0 [N]")
+        (x0, x1), (y0, y1) = self.contact.x_range, self.contact.y_range
+        m = self.cop_margin
+        if not (math.isfinite(m) and m >= 0 and x0 + m < x1 - m and y0 + m < y1 - m):
+            raise InvalidParameter(
+                "cop_margin",
+                m,
+                f"must be >= 0 and leave a sole area (sole {x1 - x0:.3f} m x {y1 - y0:.3f} m)",
+            )
+        ineq = self.local()
+        object.__setattr__(self, "G_local", ineq.G)
+        object.__setattr__(self, "upper", ineq.h)
+
+    @property
+    def n_rows(self) -> int:
+        """Number of inequality rows."""
+        return 1 + self.facets + 4 + 2
+
+    def local(self) -> Inequality:
+        """The constraint in the contact frame: G (n_rows, 6) w_local ≤ h (n_rows,)."""
+        c = self.contact
+        mu, mut, m = c.friction, c.torsional_friction, self.cop_margin
+        (x0, x1), (y0, y1) = c.x_range, c.y_range
+        rows: list[list[float]] = [[0.0, 0.0, -1.0, 0.0, 0.0, 0.0]]
+        h = [-self.min_normal_force]
+        mu_in = mu * math.cos(math.pi / self.facets)
+        for i in range(self.facets):
+            th = 2 * math.pi * i / self.facets
+            rows.append([math.cos(th), math.sin(th), -mu_in, 0, 0, 0])
+            h.append(0.0)
+        rows += [
+            [0, 0, x0 + m, 0, 1, 0],  # (x0 + m) f_z + τ_y ≤ 0   ⇔  cop_x ≥ x0 + m
+            [0, 0, -(x1 - m), 0, -1, 0],  # −τ_y − (x1 − m) f_z ≤ 0  ⇔  cop_x ≤ x1 − m
+            [0, 0, y0 + m, -1, 0, 0],  # (y0 + m) f_z − τ_x ≤ 0   ⇔  cop_y ≥ y0 + m
+            [0, 0, -(y1 - m), 1, 0, 0],  # τ_x − (y1 − m) f_z ≤ 0   ⇔  cop_y ≤ y1 − m
+            [0, 0, -mut, 0, 0, 1],
+            [0, 0, -mut, 0, 0, -1],
+        ]
+        h += [0.0] * 6
+        return Inequality(np.array(rows, dtype=float), np.array(h), name=f"{c.name} wrench")
+
+    def world_matrix(self, rotation: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """G for a wrench expressed LOCAL_WORLD_ALIGNED: G_local · blkdiag(Rᵀ, Rᵀ).
+
+        Args:
+            rotation: Contact frame orientation in the world, shape (3, 3).
+            out: Optional (n_rows, 6) array to write into.
+        """
+        out = np.empty((self.n_rows, 6)) if out is None else out
+        out[:, :3] = self.G_local[:, :3] @ rotation.T
+        out[:, 3:] = self.G_local[:, 3:] @ rotation.T
+        return out
+
+
+def center_of_pressure(wrench: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    """CoP of a wrench in the contact frame, shape (2,) [m] (NaN without normal force).
+
+    Args:
+        wrench: (f, τ) at the contact frame origin, LOCAL_WORLD_ALIGNED, shape (6,).
+        rotation: Contact frame orientation, shape (3, 3).
+    """
+    f = rotation.T @ wrench[:3]
+    tau = rotation.T @ wrench[3:]
+    if f[2] <= 1e-9:
+        return np.full(2, np.nan)
+    return np.array([-tau[1] / f[2], tau[0] / f[2]])

@@ -1,0 +1,241 @@
+"""Gains of the momentum-based balancing controller, their presets and validation.
+
+A preset is declared per robot in ``robots/<name>.toml`` under ``[gains.<preset>]`` with a
+``momentum`` table (``kp_linear``, ``ki_linear``, ``kp_angular``, ``ki_angular``: scalars or
+3×3 matrices) and, per contact mode ``one_foot`` / ``two_feet``, ``posture_kp`` and
+``posture_kd``: a number for every joint, or a table from joint group (``robot.joint_groups``,
+plus ``stance_leg`` / ``swing_leg`` in one-foot mode) or joint name to a number or a list.
+The same layout loads from a standalone TOML file with :func:`load_gains`.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import ChoiceError, ConfigError, InvalidGain
+from ..model.robot import Robot
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+
+def _matrix(name: str, value: Any, size: int, *, definite: bool) -> np.ndarray:
+    """A gain as a symmetric (size, size) matrix, checked positive (semi)definite."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = arr * np.eye(size)
+    elif arr.shape == (size,):
+        arr = np.diag(arr)
+    if arr.shape != (size, size):
+        raise InvalidGain(name, value, f"must be a scalar, ({size},) or ({size}, {size})")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidGain(name, value, "must be finite")
+    if not np.allclose(arr, arr.T, rtol=0, atol=1e-12 * max(1.0, float(np.abs(arr).max()))):
+        raise InvalidGain(name, value, "must be symmetric")
+    low = float(np.linalg.eigvalsh(arr).min())
+    if definite and low <= 0:
+        raise InvalidGain(name, value, f"must be positive definite (smallest eigenvalue {low:g})")
+    if not definite and low < -1e-12:
+        raise InvalidGain(
+            name, value, f"must be positive semidefinite (smallest eigenvalue {low:g})"
+        )
+    return arr
+
+
+@dataclass(frozen=True)
+class MomentumGains:
+    """Gains of Ḣ* = Ḣ_d − K_p H̃ − K_i I_H̃, split in linear and angular parts.
+
+    Attributes:
+        kp_linear: K_p^L, shape (3, 3) [1/s], positive definite.
+        ki_linear: K_i^L, shape (3, 3) [1/s²], positive definite.
+        kp_angular: K_p^ω, shape (3, 3) [1/s], positive definite.
+        ki_angular: K_i^ω, shape (3, 3) [1/s²], positive semidefinite (zero in the
+            classical law, which has no angular integral feedback).
+    """
+
+    kp_linear: np.ndarray
+    ki_linear: np.ndarray
+    kp_angular: np.ndarray
+    ki_angular: np.ndarray
+
+    @classmethod
+    def from_values(
+        cls, kp_linear: Any, ki_linear: Any, kp_angular: Any, ki_angular: Any = 0.0
+    ) -> MomentumGains:
+        """Build and validate from scalars, diagonals or matrices.
+
+        Raises:
+            InvalidGain: A gain of the wrong shape, not symmetric or not positive.
+        """
+        return cls(
+            kp_linear=_matrix("kp_linear", kp_linear, 3, definite=True),
+            ki_linear=_matrix("ki_linear", ki_linear, 3, definite=True),
+            kp_angular=_matrix("kp_angular", kp_angular, 3, definite=True),
+            ki_angular=_matrix("ki_angular", ki_angular, 3, definite=False),
+        )
+
+    @property
+    def kp(self) -> np.ndarray:
+        """blkdiag(K_p^L, K_p^ω), shape (6, 6)."""
+        out = np.zeros((6, 6))
+        out[:3, :3], out[3:, 3:] = self.kp_linear, self.kp_angular
+        return out
+
+    @property
+    def ki(self) -> np.ndarray:
+        """blkdiag(K_i^L, K_i^ω), shape (6, 6)."""
+        out = np.zeros((6, 6))
+        out[:3, :3], out[3:, 3:] = self.ki_linear, self.ki_angular
+        return out
+
+
+@dataclass(frozen=True)
+class BalanceGains:
+    """All gains of the two-layer stack.
+
+    Attributes:
+        momentum: The momentum-task gains.
+        posture_kp: Postural stiffness K_p^j over the actuated joints, shape (na, na)
+            [N·m/rad] (for the Lemma 2 posture, the K̂_p that multiplies N_Λ M̄_j [1/s²]).
+        posture_kd: Postural damping K_d^j, shape (na, na) [N·m·s/rad] (K̂_d [1/s]).
+        name: Preset name, for display.
+    """
+
+    momentum: MomentumGains
+    posture_kp: np.ndarray
+    posture_kd: np.ndarray
+    name: str = "custom"
+
+    def __repr__(self) -> str:
+        kp = np.diag(self.posture_kp)
+        return (
+            f"BalanceGains({self.name!r}, kp_linear={np.diag(self.momentum.kp_linear)[0]:.3g}, "
+            f"ki_linear={np.diag(self.momentum.ki_linear)[0]:.3g}, "
+            f"kp_angular={np.diag(self.momentum.kp_angular)[0]:.3g}, "
+            f"ki_angular={np.diag(self.momentum.ki_angular)[0]:.3g}, "
+            f"posture_kp∈[{kp.min():.3g}, {kp.max():.3g}], "
+            f"posture_kd={np.diag(self.posture_kd).mean():.3g})"
+        )
+
+
+def contact_mode(contacts: Sequence[str]) -> str:
+    """``"one_foot"`` or ``"two_feet"`` for a contact set of size 1 or 2."""
+    if len(contacts) == 1:
+        return "one_foot"
+    if len(contacts) == 2:
+        return "two_feet"
+    raise InvalidGain("contacts", tuple(contacts), "gain presets exist for one or two feet")
+
+
+def _posture_vector(robot: Robot, table: Any, contacts: Sequence[str], key: str) -> np.ndarray:
+    na = robot.na
+    if isinstance(table, int | float):
+        return np.full(na, float(table))
+    if not isinstance(table, Mapping):
+        arr = np.asarray(table, dtype=float)
+        if arr.shape != (na,):
+            raise InvalidGain(key, table, f"needs {na} values (one per actuated joint)")
+        return arr
+    groups = dict(robot.joint_groups)
+    if len(contacts) == 1:
+        stance = robot.contact_legs.get(contacts[0])
+        legs = [g for g in set(robot.contact_legs.values())]
+        if stance is not None:
+            groups["stance_leg"] = groups[stance]
+            swing = [g for g in legs if g != stance]
+            if swing:
+                groups["swing_leg"] = groups[swing[0]]
+    index = {name: i for i, name in enumerate(robot.actuated_joints)}
+    out = np.full(na, np.nan)
+    for group, value in table.items():
+        if group in groups:
+            joints = list(groups[group])
+        elif group in index:
+            joints = [group]
+        else:
+            raise ChoiceError(f"{key} group", group, [*groups, *index])
+        values = np.broadcast_to(np.asarray(value, dtype=float), (len(joints),))
+        for joint, val in zip(joints, values, strict=True):
+            if joint in index:
+                out[index[joint]] = val
+    missing = [robot.actuated_joints[i] for i in np.flatnonzero(np.isnan(out))]
+    if missing:
+        raise InvalidGain(key, dict(table), f"no value for joints {missing}")
+    return out
+
+
+def gains_from_table(
+    robot: Robot, table: Mapping[str, Any], contacts: Sequence[str], name: str = "custom"
+) -> BalanceGains:
+    """Build :class:`BalanceGains` from a preset table (the TOML layout above).
+
+    Raises:
+        ConfigError: A key of the table is missing.
+        InvalidGain: A gain has the wrong shape, sign or is not definite.
+    """
+    mode = contact_mode(contacts)
+    try:
+        mom = table["momentum"]
+        posture = table[mode]
+    except KeyError as err:
+        raise ConfigError(f"gain preset {name!r} has no {err} table") from err
+    momentum = MomentumGains.from_values(
+        mom["kp_linear"], mom["ki_linear"], mom["kp_angular"], mom.get("ki_angular", 0.0)
+    )
+    kp = _posture_vector(robot, posture["posture_kp"], contacts, "posture_kp")
+    kd = _posture_vector(robot, posture["posture_kd"], contacts, "posture_kd")
+    return BalanceGains(
+        momentum=momentum,
+        posture_kp=_matrix("posture_kp", kp, robot.na, definite=True),
+        posture_kd=_matrix("posture_kd", kd, robot.na, definite=True),
+        name=name,
+    )
+
+
+def preset_gains(robot: Robot, preset: str | None, contacts: Sequence[str]) -> BalanceGains:
+    """The robot's gain preset ``preset`` (None: the robot's declared default).
+
+    Raises:
+        ChoiceError: Unknown preset (the message lists the robot's presets).
+    """
+    presets = {k: v for k, v in robot.gain_presets.items() if isinstance(v, Mapping)}
+    if preset is None:
+        preset = str(robot.gain_presets.get("default", ""))
+    if preset not in presets:
+        raise ChoiceError("gains", str(preset), presets)
+    return gains_from_table(robot, presets[preset], contacts, name=preset)
+
+
+def load_gains(path: str | Path, robot: Robot, contacts: Sequence[str]) -> BalanceGains:
+    """Read gains from a TOML file with a ``momentum`` table and mode tables.
+
+    Raises:
+        ConfigError: The file cannot be read or parsed.
+    """
+    try:
+        table = tomllib.loads(Path(path).read_text())
+    except (OSError, tomllib.TOMLDecodeError) as err:
+        raise ConfigError(str(err), where=str(path)) from err
+    return gains_from_table(robot, table, contacts, name=Path(path).stem)
+
+
+def resolve_gains(
+    robot: Robot, gains: BalanceGains | str | Path | None, contacts: Sequence[str]
+) -> BalanceGains:
+    """Gains from an object, a preset name, a TOML path, or None (robot default)."""
+    if isinstance(gains, BalanceGains):
+        if gains.posture_kp.shape != (robot.na, robot.na):
+            raise InvalidGain("posture_kp", gains.posture_kp.shape, f"must be ({robot.na},)*2")
+        return gains
+    if isinstance(gains, Path) or (isinstance(gains, str) and gains.endswith(".toml")):
+        return load_gains(gains, robot, contacts)
+    return preset_gains(robot, gains, contacts)

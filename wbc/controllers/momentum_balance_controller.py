@@ -1,0 +1,357 @@
+"""Momentum-based balancing (Nava, Romano, Nori, Pucci, IROS 2016), as a two-layer stack.
+
+Layer 1, the centroidal momentum task, asks the contact wrenches f for Ḣ* (see
+:class:`wbc.tasks.MomentumTask`); layer 2, the postural task τ₀, acts in the null space of
+the contact constraints. With Λ = J M⁻¹ B and its null-space projector N_Λ,
+
+    τ(f) = Λ⁺ (J M⁻¹ (h − Jᵀ f) − J̇ν) + N_Λ τ₀(f) = Φ f + t₀,
+
+and f comes from the contact-wrench QP (:class:`wbc.qp.ContactWrenchQP`), which minimises
+‖τ(f)‖² subject to the momentum task and the contact constraints.
+
+Laws:
+
+* ``classical``: no angular-momentum integral (K_i^ω = 0), classical posture.
+* ``lemma2``: the paper's Lemma 2 literally: angular integral J_G^ω(q_j^d)(q_j − q_j^d) and
+  postural gains K̂ N_Λ M̄_j, with a constant postural reference q_j^d.
+* ``default``: Lemma 2 with references consistent with the CoM reference. The postural
+  reference follows the CoM, q_j^d(t) = q_j^d(0) + P (x_com^d(t) − x_com^d(0)), where P is
+  the smallest joint motion that moves the CoM with the feet fixed; the angular integral is
+  measured from it, J_G^ω (q_j − q_j^d(t)), and the desired angular momentum is the one the
+  reference motion carries, L_d = J_G^ω q̇_j^d. The postural damping is K̂_d = 2 ζ √K̂_p
+  (ζ = 1): with the M̄_j-weighted posture it acts per unit inertia, so it damps every joint
+  alike. At rest (constant CoM reference) the structure is ``lemma2``'s and keeps its
+  guarantee; under CoM motion the posture, the CoM task and the angular integral agree on
+  one equilibrium, which the literal ``lemma2`` loses.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ..constraints.contact_wrench import ContactWrenchConstraint
+from ..exceptions import ChoiceError, ConfigError, InvalidParameter
+from ..model.centroidal import CentroidalState
+from ..model.robot import Robot
+from ..qp.contact_wrench_qp import FAILED, OK, ContactWrenchQP
+from ..references.com_trajectories import ComReference, Constant
+from ..tasks.momentum_task import MomentumTask
+from ..tasks.posture_reference import ComConsistentPosture
+from ..tasks.posture_task import PostureTask
+from .gains import BalanceGains, MomentumGains, resolve_gains
+
+LAWS = ("default", "classical", "lemma2")
+
+PINV_DAMPING = 1e-10
+"""λ² of the damped pseudo-inverse Λ⁺ = Λᵀ (Λ Λᵀ + λ² I)⁻¹ (Λ Λᵀ has entries ≈ 10–10⁴)."""
+
+
+@dataclass
+class ControllerStatus:
+    """What the controller did at its last tick.
+
+    Attributes:
+        qp_status: ``"OK"``, ``"SOFT"`` or ``"FAILED"``.
+        momentum_rate_desired: Ḣ*, world axes at the CoM, shape (6,) [N, N·m].
+        momentum_rate_achieved: Ḣ(f) = X f + (m g, 0) of the chosen wrenches, shape (6,).
+        wrenches: Contact wrenches f, LOCAL_WORLD_ALIGNED, shape (6 n_c,).
+        solve_time: Time spent in the QP solver [s].
+        tick_time: Time of the whole :meth:`compute` call [s].
+        iterations: QP solver iterations.
+        com_error: x_com − x_com^d, world frame, shape (3,) [m].
+        joint_error: q_a − q_a^d, shape (na,) [rad].
+        momentum_error: H̃ = H − H_d, shape (6,).
+    """
+
+    qp_status: str = OK
+    momentum_rate_desired: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    momentum_rate_achieved: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    wrenches: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    solve_time: float = 0.0
+    tick_time: float = 0.0
+    iterations: int = 0
+    com_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    joint_error: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    momentum_error: np.ndarray = field(default_factory=lambda: np.zeros(6))
+
+
+class MomentumBalanceController:
+    """Momentum-based balancing controller; ``compute(t, q, v) -> τ`` over actuated joints.
+
+    Args:
+        robot: The robot (floating base).
+        contacts: Names of the contacts in use (one or two feet).
+        law: ``"default"``, ``"classical"`` or ``"lemma2"`` (module docstring).
+        gains: Gains: a :class:`BalanceGains`, a preset name, a TOML path, or None for the
+            robot's declared default preset.
+        com_reference: CoM reference, offsets from the desired posture's CoM (world frame).
+        q_desired: Desired posture q^d, shape (nq,); default the robot's standing
+            configuration on these contacts.
+        facets: Friction pyramid faces.
+        min_normal_force: f_min [N].
+        cop_margin: CoP margin inside the soles [m].
+        torque_limits: Add the URDF actuated torque limits to the QP.
+        welded: The feet are welded to the ground (bilateral contacts, as in the rigid
+            simulator): no friction, unilaterality or CoP rows in the QP.
+        posture_damping_ratio: ζ of the postural damping K̂_d = 2 ζ √K̂_p, replacing the
+            preset's K_d (meaningful with the M̄_j-weighted posture of ``lemma2`` and
+            ``default``, where the damping acts per unit inertia). None: the preset's K_d for
+            ``classical`` and ``lemma2``, ζ = 1 for ``default``.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        contacts: Sequence[str] = ("l_sole", "r_sole"),
+        law: str = "default",
+        gains: BalanceGains | str | Path | None = None,
+        com_reference: ComReference | None = None,
+        q_desired: np.ndarray | None = None,
+        *,
+        facets: int = 4,
+        min_normal_force: float = 10.0,
+        cop_margin: float = 0.005,
+        torque_limits: bool = False,
+        posture_damping_ratio: float | None = None,
+        welded: bool = False,
+    ) -> None:
+        if law not in LAWS:
+            raise ChoiceError("law", law, LAWS)
+        if not robot.floating_base:
+            raise ConfigError("momentum balancing needs a floating-base robot", robot.name)
+        contacts = tuple(contacts)
+        surfaces = robot.contact_list(contacts)
+        if len(set(contacts)) != len(contacts) or len(contacts) not in (1, 2):
+            raise InvalidParameter("contacts", contacts, "give one or two distinct contacts")
+        self.robot = robot
+        self.contacts = contacts
+        self.law = law
+        self.gains = resolve_gains(robot, gains, contacts)
+        if q_desired is None:
+            q_desired = self._standing(robot, contacts)
+        q_desired, _ = robot.check_state(q_desired)
+        self.q_desired = q_desired
+        momentum = self.gains.momentum
+        ki = momentum.ki
+        if law == "classical":
+            ki[3:, 3:] = 0.0
+            momentum = MomentumGains(
+                momentum.kp_linear, momentum.ki_linear, momentum.kp_angular, np.zeros((3, 3))
+            )
+        self.momentum_gains = momentum
+        self.state = CentroidalState(robot, contacts)
+        self.momentum_task = MomentumTask(
+            robot,
+            momentum.kp,
+            ki,
+            "none" if law == "classical" else "lemma2",
+            q_desired,
+            contacts,
+        )
+        if posture_damping_ratio is None and law == "default":
+            posture_damping_ratio = 1.0
+        posture_kd = self.gains.posture_kd
+        if posture_damping_ratio is not None:
+            if law == "classical":
+                raise InvalidParameter(
+                    "posture_damping_ratio",
+                    posture_damping_ratio,
+                    "only for the M̄-weighted posture (lemma2, default): the classical "
+                    "posture's damping must respect the joints' inertia spread",
+                )
+            if not (np.isfinite(posture_damping_ratio) and posture_damping_ratio > 0):
+                raise InvalidParameter(
+                    "posture_damping_ratio", posture_damping_ratio, "must be finite and > 0"
+                )
+            posture_kd = np.diag(
+                2.0 * posture_damping_ratio * np.sqrt(np.diag(self.gains.posture_kp))
+            )
+        self.posture_task = PostureTask(
+            self.gains.posture_kp,
+            posture_kd,
+            "classical" if law == "classical" else "lemma2",
+        )
+        wrench_constraints = [
+            ContactWrenchConstraint(
+                s, facets=facets, min_normal_force=min_normal_force, cop_margin=cop_margin
+            )
+            for s in surfaces
+        ]
+        self.welded = welded
+        self.qp = ContactWrenchQP(
+            [] if welded else wrench_constraints,
+            robot.na,
+            n_contacts=len(surfaces),
+            torque_limits=robot.torque_limits if torque_limits else None,
+        )
+        data = robot.model.createData()
+        self.com_desired0 = pin.centerOfMass(robot.model, data, q_desired).copy()
+        reference = com_reference if com_reference is not None else Constant()
+        self.com_reference = reference.with_origin(self.com_desired0)
+        nb = robot.n_base
+        self._act = robot.actuated_v
+        self._act_j = robot.actuated_v - nb
+        self.qa_desired0 = q_desired[robot.actuated_q]
+        self._joint_q = self.momentum_task._joint_q
+        self._posture_reference = (
+            ComConsistentPosture(robot, q_desired, contacts) if law == "default" else None
+        )
+        self._qa_d = self.qa_desired0.copy()
+        self._dqa_d = np.zeros(robot.na)
+        self._ddqa_d: np.ndarray | None = None
+        self._ref_data = robot.model.createData()
+        self._last_tau = np.zeros(robot.na)
+        self.status = ControllerStatus(
+            wrenches=np.zeros(6 * len(contacts)), joint_error=np.zeros(robot.na)
+        )
+
+    @staticmethod
+    def _standing(robot: Robot, contacts: tuple[str, ...]) -> np.ndarray:
+        declared = list(robot.contacts)
+        if len(contacts) == 2:
+            return robot.q0
+        if robot.q0_left_foot is not None and contacts[0] == declared[0]:
+            return robot.q0_left_foot
+        raise ConfigError(
+            f"no standing configuration on {contacts[0]!r} alone: pass q_desired "
+            f"(the robot declares one-foot standing on {declared[:1]})",
+            robot.name,
+        )
+
+    def posture_reference(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q_a^d, q̇_a^d) of the last tick over the actuated joints, shapes (na,)."""
+        return self._qa_d.copy(), self._dqa_d.copy()
+
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Torques τ for the actuated joints at time t, shape (na,) [N·m].
+
+        Args:
+            t: Time [s].
+            q: Configuration, shape (nq,).
+            v: Velocity ν, shape (nv,) (free-flyer twist in the base's LOCAL frame).
+
+        Raises:
+            InvalidState: q or v of the wrong size or non-finite.
+        """
+        start = time.perf_counter()
+        q, v = self.robot.check_state(q, v)
+        state = self.state
+        state.update(q, v)
+        x_d, dx_d, ddx_d = self.com_reference.sample(t)
+        ref = self._posture_reference
+        if ref is not None:
+            q_d = ref.update(t, x_d)
+            self._qa_d = q_d[self.robot.actuated_q]
+            self._dqa_d = ref.velocity[self._act]
+            self._ddqa_d = ref.acceleration[self._act]
+            a_g = pin.computeCentroidalMap(self.robot.model, self._ref_data, q_d)
+            angular = (a_g[3:] @ ref.velocity, a_g[3:] @ ref.acceleration)
+            hdot_star = self.momentum_task.compute(
+                state, x_d, dx_d, ddx_d, q_d[self._joint_q], angular
+            )
+        else:
+            hdot_star = self.momentum_task.compute(state, x_d, dx_d, ddx_d)
+
+        act, act_j = self._act, self._act_j
+        nc6 = 6 * state.n_contacts
+        sol = np.linalg.solve(state.M, np.column_stack([state.J.T, state.h]))
+        minv_jt, minv_h = sol[:, :nc6], sol[:, nc6]
+        lam = minv_jt[act].T  # Λ = J M⁻¹ B, (6 n_c, na)
+        m_bar, h_bar, j_bar = state.block_diagonal()
+        if self.law == "default":
+            # Dynamically consistent inverse: weighted by M̄_a, it spends no torque where the
+            # joints are light (arms), which the plain inverse would use as reaction wheels.
+            w = m_bar[np.ix_(act_j, act_j)]
+            lw = lam @ w
+            gram = lw @ lam.T
+            gram[np.diag_indices(nc6)] += PINV_DAMPING
+            lam_pinv = np.linalg.solve(gram, lw).T
+        else:
+            gram = lam @ lam.T
+            gram[np.diag_indices(nc6)] += PINV_DAMPING
+            lam_pinv = np.linalg.solve(gram, lam).T  # Λ⁺ = Λᵀ (Λ Λᵀ + λ² I)⁻¹, (na, 6 n_c)
+        null = np.eye(self.robot.na) - lam_pinv @ lam
+        qa_d, dqa_d = self._qa_d, self._dqa_d
+        c0, psi = self.posture_task.compute(
+            q[self.robot.actuated_q] - qa_d,
+            v[act] - dqa_d,
+            h_bar[act_j],
+            j_bar[:, act_j],
+            m_bar[np.ix_(act_j, act_j)],
+            null,
+            self._ddqa_d,
+        )
+        phi = -lam_pinv @ (state.J @ minv_jt) + null @ psi
+        t0 = lam_pinv @ (state.J @ minv_h - state.Jdot_v) + null @ c0
+        result = self.qp.solve(
+            phi, t0, state.wrench_map, hdot_star - state.gravity_wrench, state.contact_rotations
+        )
+        previous = self.status
+        status = ControllerStatus(
+            wrenches=previous.wrenches, momentum_rate_achieved=previous.momentum_rate_achieved
+        )
+        status.qp_status = result.status
+        status.solve_time = result.solution.solve_time
+        status.iterations = result.solution.iterations
+        status.momentum_rate_desired = hdot_star.copy()
+        status.com_error = state.com - x_d
+        status.joint_error = q[self.robot.actuated_q] - qa_d
+        status.momentum_error = self.momentum_task.error.copy()
+        tau = phi @ result.f + t0
+        if result.status == FAILED or not np.all(np.isfinite(tau)):
+            status.qp_status = FAILED
+            tau = self._last_tau.copy()
+        else:
+            status.wrenches = result.f.copy()
+            status.momentum_rate_achieved = state.momentum_rate(result.f)
+            self._last_tau = tau
+        status.tick_time = time.perf_counter() - start
+        self.status = status
+        return tau
+
+    def __repr__(self) -> str:
+        return (
+            f"MomentumBalanceController(robot={self.robot.name!r}, contacts={self.contacts}, "
+            f"law={self.law!r}, gains={self.gains.name!r})"
+        )
+
+
+def momentum_balance(
+    robot: Robot,
+    contacts: Sequence[str] = ("l_sole", "r_sole"),
+    law: str = "default",
+    gains: BalanceGains | str | Path | None = None,
+    com_reference: ComReference | None = None,
+    **options: object,
+) -> MomentumBalanceController:
+    """A momentum-based balancing controller with the robot's presets.
+
+    Args:
+        robot: A floating-base robot, e.g. ``wbc.load_robot("icub")``.
+        contacts: The feet in contact, e.g. ``("l_sole",)`` or ``("l_sole", "r_sole")``.
+        law: ``"default"``, ``"classical"`` or ``"lemma2"``.
+        gains: None (the robot's default preset, declared in ``robots/``), a preset name
+            (``"nava2016"``, ``"uniform"``), a TOML file, or a :class:`BalanceGains`.
+        com_reference: e.g. ``wbc.references.Sinusoid(amplitude=0.03, frequency=0.3,
+            axis="y")``; default: hold the CoM.
+        **options: Passed to :class:`MomentumBalanceController`.
+
+    Raises:
+        ContactNotFound: A contact is not declared for the robot.
+        ChoiceError: Unknown law or gain preset.
+        InvalidGain: Gains of the wrong shape or not positive definite.
+    """
+    return MomentumBalanceController(
+        robot,
+        contacts,
+        law,
+        gains,
+        com_reference,
+        **options,  # type: ignore[arg-type]
+    )

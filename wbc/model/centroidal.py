@@ -1,0 +1,178 @@
+"""Centroidal dynamics of a floating-base robot, computed once per control tick.
+
+Notation (Nava, Romano, Nori, Pucci 2016): the velocity ν = (v_b, q̇_j) splits into the six
+base coordinates and the joint coordinates; the equations of motion are
+
+    M(q) ν̇ + h(q, ν) = B τ + Jᵀ(q) f,
+
+with h = C ν + g − τ_e (Coriolis, gravity, and the known spring-damper force τ_e of the elastic
+joints), f the stacked contact wrenches (force first, at each contact frame origin, expressed
+LOCAL_WORLD_ALIGNED) and J the stacked contact Jacobians (LOCAL_WORLD_ALIGNED).
+
+The centroidal momentum H = J_G ν (linear first, about the CoM, world axes) changes only by
+the contact wrenches and gravity:
+
+    Ḣ(f) = Σ_k X_k f_k − m g e₃,   X_k = [[I, 0], [S(p_k − x_com), I]].
+
+Lemma 1 of the paper removes the base from the joint dynamics; the block-diagonal (centroidal)
+quantities
+
+    M̄_j = M_jj − M_jb M_bb⁻¹ M_bj,   h̄_j = h_j − M_jb M_bb⁻¹ h_b,   J̄_j = J_j − J_b M_bb⁻¹ M_bj
+
+do not depend on the base-velocity representation: with T = [[I, −M_bb⁻¹ M_bj], [0, I]] the
+transformed mass matrix Tᵀ M T = blkdiag(M_bb, M̄_j).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from .robot import ContactSurface, Robot
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class CentroidalState:
+    """Kinematics and dynamics of a robot at (q, ν), refreshed once per tick by :meth:`update`.
+
+    Tasks and constraints read the attributes; they never call Pinocchio's kinematics
+    themselves. All arrays are owned by the state and overwritten by the next update.
+
+    Attributes:
+        q: Configuration, shape (nq,).
+        v: Velocity ν, shape (nv,).
+        M: Joint-space mass matrix (symmetric, armature included), shape (nv, nv) [kg, kg·m²].
+        h: Bias force C ν + g − τ_e, shape (nv,) [N, N·m].
+        com: Centre of mass, world frame, shape (3,) [m].
+        com_velocity: CoM velocity, world frame, shape (3,) [m/s].
+        centroidal_map: J_G, H = J_G ν, linear rows first, shape (6, nv).
+        momentum: H = (m ẋ_com, L_com), world axes, shape (6,) [kg·m/s, kg·m²/s].
+        J: Stacked contact Jacobians, LOCAL_WORLD_ALIGNED, shape (6 n_c, nv).
+        Jdot_v: Stacked contact drifts J̇ν (classical acceleration), LOCAL_WORLD_ALIGNED,
+            shape (6 n_c,) [m/s², rad/s²].
+        contact_positions: Contact frame origins, world frame, shape (n_c, 3) [m].
+        contact_rotations: Contact frame orientations, shape (n_c, 3, 3).
+        wrench_map: X = [X_1 … X_nc], Ḣ = X f + gravity_wrench, shape (6, 6 n_c).
+        gravity_wrench: (m g, 0) with g the model's gravity, shape (6,) [N].
+    """
+
+    def __init__(self, robot: Robot, contacts: Sequence[str] = ()) -> None:
+        """Prepare the state of ``robot`` with the named active ``contacts``.
+
+        Raises:
+            ContactNotFound: A contact is not declared for the robot.
+        """
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.contacts: list[ContactSurface] = robot.contact_list(contacts)
+        nv, nc = robot.nv, len(self.contacts)
+        self.nb = robot.n_base
+        self.q = np.zeros(robot.nq)
+        self.v = np.zeros(nv)
+        self.M = np.zeros((nv, nv))
+        self.h = np.zeros(nv)
+        self.com = np.zeros(3)
+        self.com_velocity = np.zeros(3)
+        self.centroidal_map = np.zeros((6, nv))
+        self.momentum = np.zeros(6)
+        self.J = np.zeros((6 * nc, nv))
+        self.Jdot_v = np.zeros(6 * nc)
+        self.contact_positions = np.zeros((nc, 3))
+        self.contact_rotations = np.zeros((nc, 3, 3))
+        self.wrench_map = np.zeros((6, 6 * nc))
+        for k in range(nc):
+            self.wrench_map[:, 6 * k : 6 * k + 6] = np.eye(6)
+        self.gravity_wrench = np.zeros(6)
+        self.gravity_wrench[:3] = robot.mass * robot.gravity
+        self._zero_a = np.zeros(nv)
+        self._block: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    @property
+    def n_contacts(self) -> int:
+        """Number of active contacts n_c."""
+        return len(self.contacts)
+
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Recompute every quantity at (q, ν).
+
+        Args:
+            q: Configuration, shape (nq,). Not validated here (hot path): callers check it.
+            v: Velocity, shape (nv,).
+        """
+        model, data = self.model, self.data
+        self.q[:] = q
+        self.v[:] = v
+        pin.computeAllTerms(model, data, q, v)
+        # Classical accelerations of the contact frames need a(q, v, 0): a second pass of
+        # forward kinematics with zero acceleration (computeAllTerms does not store them).
+        pin.forwardKinematics(model, data, q, v, self._zero_a)
+        pin.updateFramePlacements(model, data)
+        self.M[:] = data.M
+        self.h[:] = data.nle
+        if self.robot.elastic_joints:
+            self.h -= self.robot.elastic_torque(q, v)
+        self.com[:] = data.com[0]
+        self.com_velocity[:] = data.vcom[0]
+        self.centroidal_map[:] = data.Ag
+        self.momentum[:] = data.Ag @ v
+        for k, c in enumerate(self.contacts):
+            rows = slice(6 * k, 6 * k + 6)
+            self.J[rows] = pin.getFrameJacobian(model, data, c.frame_id, _LWA)
+            self.Jdot_v[rows] = pin.getFrameClassicalAcceleration(
+                model, data, c.frame_id, _LWA
+            ).vector
+            placement = data.oMf[c.frame_id]
+            p = placement.translation
+            self.contact_positions[k] = p
+            self.contact_rotations[k] = placement.rotation
+            r = p - self.com
+            self.wrench_map[3:, 6 * k : 6 * k + 3] = np.array(
+                [[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]]
+            )
+        self._block = None
+
+    # ------------------------------------------------------------------ centroidal
+    def momentum_rate(self, f: np.ndarray) -> np.ndarray:
+        """Ḣ(f) = X f + (m g, 0), shape (6,) [N, N·m].
+
+        Args:
+            f: Stacked contact wrenches (force, torque) at the contact frames,
+                LOCAL_WORLD_ALIGNED, shape (6 n_c,).
+        """
+        return self.wrench_map @ f + self.gravity_wrench
+
+    def block_diagonal(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Lemma 1's centroidal joint quantities (M̄_j, h̄_j, J̄_j).
+
+        Returns:
+            M̄_j of shape (nj, nj), h̄_j of shape (nj,), J̄_j of shape (6 n_c, nj), with
+            nj = nv − 6 for a floating base (all joints, elastic ones included). For a fixed
+            base they are M, h, J themselves.
+        """
+        if self._block is None:
+            nb = self.nb
+            if nb == 0:
+                self._block = (self.M, self.h, self.J)
+            else:
+                m_bb = self.M[:nb, :nb]
+                m_bj = self.M[:nb, nb:]
+                # M_bb⁻¹ [M_bj, h_b]: M_bb is the 6×6 locked-robot inertia, always SPD.
+                sol = np.linalg.solve(m_bb, np.column_stack([m_bj, self.h[:nb]]))
+                g, hb = sol[:, :-1], sol[:, -1]
+                m_bar = self.M[nb:, nb:] - m_bj.T @ g
+                h_bar = self.h[nb:] - m_bj.T @ hb
+                j_bar = self.J[:, nb:] - self.J[:, :nb] @ g
+                self._block = (m_bar, h_bar, j_bar)
+        return self._block
+
+    def base_transform(self) -> np.ndarray:
+        """T = [[I, −M_bb⁻¹ M_bj], [0, I]] of Lemma 1, shape (nv, nv)."""
+        nb, nv = self.nb, self.robot.nv
+        t = np.eye(nv)
+        if nb:
+            t[:nb, nb:] = -np.linalg.solve(self.M[:nb, :nb], self.M[:nb, nb:])
+        return t

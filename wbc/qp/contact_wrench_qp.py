@@ -1,0 +1,165 @@
+"""The contact-wrench QP of momentum-based balancing, assembled in this one place.
+
+Decision vector (the only layout in wbc): f = (f_1, …, f_nc) ∈ R^{6 n_c}, each f_k = (force,
+torque) at contact frame k's origin, expressed LOCAL_WORLD_ALIGNED.
+
+Hard problem::
+
+    min_f ‖Φ f + t₀‖² + ε ‖f‖²
+    s.t.  X f = Ḣ* − (m g, 0)            (momentum task)
+          G_k f_k ≤ h_k                   (friction pyramid, f_z ≥ f_min, CoP, torsion)
+          τ_min ≤ Φ f + t₀ ≤ τ_max        (optional actuated torque limits)
+
+where τ(f) = Φ f + t₀ is the affine torque map of the controller. When it is infeasible the
+soft problem moves the momentum equality into the cost with weight w (status ``SOFT``); when
+that fails too, the caller keeps its last safe torques (status ``FAILED``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..constraints.contact_wrench import ContactWrenchConstraint
+from ..exceptions import InvalidParameter
+from .problem import INFINITY, Problem, Solution
+from .proxqp_solver import ProxQPSolver
+
+OK, SOFT, FAILED = "OK", "SOFT", "FAILED"
+STATUSES = (OK, SOFT, FAILED)
+
+
+@dataclass(frozen=True)
+class WrenchSolution:
+    """Result of :meth:`ContactWrenchQP.solve`.
+
+    Attributes:
+        status: ``"OK"`` (hard problem solved), ``"SOFT"`` (momentum tracked in least squares),
+            ``"FAILED"`` (no certified solution; ``f`` is not to be used).
+        f: Contact wrenches, LOCAL_WORLD_ALIGNED, shape (6 n_c,) [N, N·m].
+        solution: The last solver answer (hard or soft problem).
+    """
+
+    status: str
+    f: np.ndarray
+    solution: Solution
+
+
+class ContactWrenchQP:
+    """Fixed-structure, warm-started contact-wrench QP (see the module docstring).
+
+    Args:
+        constraints: One :class:`ContactWrenchConstraint` per active contact, or an empty
+            sequence for welded (bilateral) contacts, whose wrenches are unconstrained.
+        n_torques: Number of actuated torques na.
+        n_contacts: Number of contacts n_c (default: one per constraint).
+        torque_limits: |τ| bounds, shape (na,) [N·m], or None for no torque-limit rows.
+        regularization: ε, the weight of ‖f‖² relative to ‖τ‖².
+        soft_weight: w, the weight of the momentum error in the soft problem.
+        max_iter: proxsuite iteration cap per solve.
+    """
+
+    def __init__(
+        self,
+        constraints: Sequence[ContactWrenchConstraint],
+        n_torques: int,
+        *,
+        n_contacts: int | None = None,
+        torque_limits: np.ndarray | None = None,
+        regularization: float = 1e-5,
+        soft_weight: float = 1e4,
+        max_iter: int = 300,
+    ) -> None:
+        nc = len(constraints) if n_contacts is None else n_contacts
+        if nc < 1:
+            raise InvalidParameter("contacts", (), "the wrench QP needs at least one contact")
+        if constraints and len(constraints) != nc:
+            raise InvalidParameter("constraints", len(constraints), f"give one per contact ({nc})")
+        if not regularization > 0:
+            raise InvalidParameter("regularization", regularization, "must be > 0")
+        self.constraints = list(constraints)
+        self.n = 6 * nc
+        self.n_torques = n_torques
+        self.regularization = regularization
+        self.soft_weight = soft_weight
+        rows = [c.n_rows for c in self.constraints]
+        self._offsets = np.concatenate([[0], np.cumsum(rows)]).astype(int)
+        n_wrench_rows = int(self._offsets[-1])
+        n_in = n_wrench_rows + (n_torques if torque_limits is not None else 0)
+        self.torque_limits = None if torque_limits is None else np.asarray(torque_limits, float)
+        self._C = np.zeros((n_in, self.n))
+        self._l = np.full(n_in, -INFINITY)
+        self._u = np.zeros(n_in)
+        for k, c in enumerate(self.constraints):
+            self._u[self._offsets[k] : self._offsets[k + 1]] = c.upper
+        self._n_wrench_rows = n_wrench_rows
+        self._H = np.zeros((self.n, self.n))
+        self._g = np.zeros(self.n)
+        self.hard = ProxQPSolver(self.n, 6, n_in, max_iter=max_iter)
+        self.soft = ProxQPSolver(self.n, 0, n_in, max_iter=max_iter)
+        self.last_problem: Problem | None = None
+
+    def problem(
+        self,
+        phi: np.ndarray,
+        t0: np.ndarray,
+        wrench_map: np.ndarray,
+        rhs: np.ndarray,
+        rotations: np.ndarray,
+    ) -> Problem:
+        """The hard problem for this tick (also used to inspect what the QP was asked).
+
+        Args:
+            phi: Φ, shape (na, 6 n_c).
+            t0: t₀, shape (na,) [N·m].
+            wrench_map: X, shape (6, 6 n_c).
+            rhs: Ḣ* − (m g, 0), shape (6,).
+            rotations: Contact frame orientations, shape (n_c, 3, 3).
+        """
+        eps = self.regularization
+        np.matmul(phi.T, phi, out=self._H)
+        self._H *= 2.0
+        self._H[np.diag_indices(self.n)] += 2.0 * eps
+        np.matmul(phi.T, t0, out=self._g)
+        self._g *= 2.0
+        for k, c in enumerate(self.constraints):
+            rows = slice(self._offsets[k], self._offsets[k + 1])
+            cols = slice(6 * k, 6 * k + 6)
+            c.world_matrix(rotations[k], out=self._C[rows, cols])
+        if self.torque_limits is not None:
+            r = self._n_wrench_rows
+            self._C[r:] = phi
+            self._l[r:] = -self.torque_limits - t0
+            self._u[r:] = self.torque_limits - t0
+        return Problem(self._H, self._g, wrench_map, rhs, self._C, self._l, self._u)
+
+    def solve(
+        self,
+        phi: np.ndarray,
+        t0: np.ndarray,
+        wrench_map: np.ndarray,
+        rhs: np.ndarray,
+        rotations: np.ndarray,
+    ) -> WrenchSolution:
+        """Solve for the contact wrenches (arguments as in :meth:`problem`)."""
+        prob = self.problem(phi, t0, wrench_map, rhs, rotations)
+        self.last_problem = prob
+        sol = self.hard.solve(prob)
+        if sol.found:
+            return WrenchSolution(OK, sol.x, sol)
+        w = self.soft_weight
+        soft = Problem(
+            prob.H + 2.0 * w * wrench_map.T @ wrench_map,
+            prob.g - 2.0 * w * wrench_map.T @ rhs,
+            np.zeros((0, self.n)),
+            np.zeros(0),
+            prob.C,
+            prob.l,
+            prob.u,
+        )
+        sol = self.soft.solve(soft, check=False)
+        if sol.found:
+            return WrenchSolution(SOFT, sol.x, sol)
+        return WrenchSolution(FAILED, sol.x, sol)

@@ -1,0 +1,91 @@
+"""A dense quadratic program you can inspect, and the solution record a solver returns."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..exceptions import InvalidParameter
+
+INFINITY = 1e20
+"""Bound used for "no bound" (proxsuite's convention for one-sided rows)."""
+
+
+@dataclass
+class Problem:
+    """min ½ xᵀ H x + gᵀ x  s.t.  A x = b,  l ≤ C x ≤ u.
+
+    Attributes:
+        H: Cost Hessian, symmetric positive semidefinite, shape (n, n).
+        g: Cost gradient, shape (n,).
+        A: Equality matrix, shape (n_eq, n).
+        b: Equality right-hand side, shape (n_eq,).
+        C: Inequality matrix, shape (n_in, n).
+        l: Lower bounds, shape (n_in,); −INFINITY for none.
+        u: Upper bounds, shape (n_in,); +INFINITY for none.
+    """
+
+    H: np.ndarray
+    g: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    C: np.ndarray
+    l: np.ndarray  # noqa: E741 - the standard name
+    u: np.ndarray
+
+    @property
+    def n(self) -> int:
+        """Number of variables."""
+        return int(self.H.shape[0])
+
+    def check(self) -> None:
+        """Raise InvalidParameter when data are non-finite or a lower bound exceeds its upper.
+
+        proxsuite 0.8 reports SOLVED for a box with l > u: this check runs before it.
+        """
+        for name in ("H", "g", "A", "b", "C"):
+            if not np.all(np.isfinite(getattr(self, name))):
+                raise InvalidParameter(name, "non-finite entries", "QP data must be finite")
+        if np.any(np.isnan(self.l)) or np.any(np.isnan(self.u)):
+            raise InvalidParameter("l/u", "NaN", "QP bounds must not be NaN")
+        bad = np.flatnonzero(self.l > self.u)
+        if bad.size:
+            raise InvalidParameter(
+                "l", self.l[bad], f"lower bound above upper bound in rows {bad.tolist()}"
+            )
+
+    def equality_residual(self, x: np.ndarray) -> float:
+        """Largest |A x − b|."""
+        return float(np.abs(self.A @ x - self.b).max(initial=0.0))
+
+    def inequality_violation(self, x: np.ndarray) -> float:
+        """Largest violation of l ≤ C x ≤ u."""
+        cx = self.C @ x
+        return float(max(np.max(self.l - cx, initial=0.0), np.max(cx - self.u, initial=0.0)))
+
+    def objective(self, x: np.ndarray) -> float:
+        """½ xᵀ H x + gᵀ x."""
+        return float(0.5 * x @ self.H @ x + self.g @ x)
+
+
+@dataclass(frozen=True)
+class Solution:
+    """What a solver returned, after our own checks.
+
+    Attributes:
+        found: True when x is finite and meets every constraint within tolerance.
+        status: The solver's status (e.g. "PROXQP_SOLVED") or our verdict
+            ("RESIDUAL_TOO_LARGE", "NON_FINITE").
+        x: The primal solution, shape (n,).
+        iterations: Solver iterations.
+        solve_time: Wall time of the solve [s].
+        primal_residual: Largest equality or inequality violation found by our check.
+    """
+
+    found: bool
+    status: str
+    x: np.ndarray
+    iterations: int
+    solve_time: float
+    primal_residual: float

@@ -1,0 +1,99 @@
+"""A postural reference that is exactly consistent with a moving CoM reference."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import InvalidParameter
+from ..model.robot import Robot
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class ComConsistentPosture:
+    """q^d(t): the configuration nearest the nominal posture whose CoM is x_com^d(t).
+
+    The feet stay at their placements in the nominal configuration q^d(0); among the
+    configurations that meet the feet and put the CoM at the target, the reference is the
+    one nearest the nominal posture (Gauss–Newton steps ``dq = p + J⁺ (−e − J p)``, p the
+    difference to the nominal posture, on the configuration manifold with ``pin.integrate``,
+    warm-started from the previous tick, so one step per tick keeps it converged while the
+    target moves smoothly).
+
+    Args:
+        robot: A floating-base robot.
+        q_nominal: Nominal configuration q^d(0), shape (nq,).
+        contacts: The feet held fixed.
+        iterations: Gauss–Newton steps per :meth:`update`.
+    """
+
+    def __init__(
+        self, robot: Robot, q_nominal: np.ndarray, contacts: Sequence[str], iterations: int = 1
+    ) -> None:
+        if not isinstance(iterations, int) or iterations < 1:
+            raise InvalidParameter("iterations", iterations, "must be an integer >= 1")
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.contacts = robot.contact_list(contacts)
+        self.iterations = iterations
+        self.q = np.array(q_nominal, dtype=float)
+        self.q_nominal = self.q.copy()
+        pin.framesForwardKinematics(self.model, self.data, self.q)
+        self.feet = [self.data.oMf[c.frame_id].copy() for c in self.contacts]
+        self.velocity = np.zeros(robot.nv)
+        self.acceleration = np.zeros(robot.nv)
+        self._free = np.setdiff1d(np.arange(robot.nv), robot.elastic_v)
+        nc = len(self.contacts)
+        self._jac = np.zeros((6 * nc + 3, robot.nv))
+        self._err = np.zeros(6 * nc + 3)
+        self._t: float | None = None
+        self._calls = 0
+
+    def _linearize(self, com_target: np.ndarray) -> None:
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, self.q)
+        pin.updateFramePlacements(model, data)
+        com = pin.centerOfMass(model, data, self.q, False)
+        for k, (c, target) in enumerate(zip(self.contacts, self.feet, strict=True)):
+            placement = data.oMf[c.frame_id]
+            self._err[6 * k : 6 * k + 3] = placement.translation - target.translation
+            self._err[6 * k + 3 : 6 * k + 6] = pin.log3(placement.rotation @ target.rotation.T)
+            self._jac[6 * k : 6 * k + 6] = pin.getFrameJacobian(model, data, c.frame_id, _LWA)
+        self._err[-3:] = com - com_target
+        self._jac[-3:] = pin.jacobianCenterOfMass(model, data, self.q, False)
+
+    def update(self, t: float, com: np.ndarray) -> np.ndarray:
+        """Move the reference to CoM target ``com`` at time t and return q^d, shape (nq,).
+
+        Args:
+            t: Time [s]; the reference velocity and acceleration are finite differences over
+                successive calls (unchanged when t does not advance).
+            com: x_com^d, world frame, shape (3,) [m].
+
+        After the call, :attr:`velocity` and :attr:`acceleration` hold ν^d and ν̇^d,
+        shapes (nv,).
+        """
+        q_prev = self.q.copy()
+        free = self._free
+        for _ in range(self.iterations):
+            self._linearize(com)
+            jac = self._jac[:, free]
+            pinv = np.linalg.pinv(jac, rcond=1e-10)
+            # Pull toward the nominal posture in the null space of the tasks, so that q^d is a
+            # function of the CoM target (no drift of the reference over repeated motions).
+            pull = pin.difference(self.model, self.q, self.q_nominal)[free]
+            dq = np.zeros(self.robot.nv)
+            dq[free] = pull + pinv @ (-self._err - jac @ pull)
+            self.q = pin.integrate(self.model, self.q, dq)
+        if self._t is not None and t > self._t:
+            dt = t - self._t
+            velocity = pin.difference(self.model, q_prev, self.q) / dt
+            self.acceleration[:] = (velocity - self.velocity) / dt if self._calls > 1 else 0.0
+            self.velocity[:] = velocity
+            self._calls += 1
+        self._t = t if self._t is None else max(self._t, t)
+        return self.q
