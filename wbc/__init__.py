@@ -1,6 +1,7 @@
 """wbc: whole-body control for floating-base and flexible robots, on Pinocchio."""
 
-from . import exceptions
+from . import analysis, controllers, exceptions, references
+from .controllers import momentum_balance
 from .exceptions import (
     ConfigError,
     ContactNotFound,
@@ -17,6 +18,7 @@ from .exceptions import (
 )
 from .model import Robot, list_robots, load_robot
 from .model import elastic as elastic
+from .simulation import Log, Simulator, load_simulation, run
 
 __version__ = "0.1.0"
 
@@ -29,14 +31,22 @@ __all__ = [
     "InvalidParameter",
     "InvalidState",
     "JointNotFound",
+    "Log",
     "ResourceNotFound",
     "Robot",
     "RobotNotFound",
     "SimulationDiverged",
+    "Simulator",
     "WbcError",
     "__version__",
+    "analysis",
+    "controllers",
     "elastic",
     "exceptions",
     "list_robots",
     "load_robot",
+    "load_simulation",
+    "momentum_balance",
+    "references",
+    "run",
 ]

@@ -1,4 +1,4 @@
-"""The ``wbc`` command line: ``wbc balance``, ``wbc stability``, ``wbc info``."""
+"""The ``wbc`` command line: ``balance``, ``stability``, ``bench``, ``info``."""
 
 from __future__ import annotations
 
@@ -165,6 +165,17 @@ def _cmd_stability(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from .experiments.benchmark import format_benchmark, run_benchmark
+
+    _check_outputs(args, "json")
+    result = run_benchmark(args.robot, args.contacts, quick=args.quick)
+    print(format_benchmark(result))
+    if args.json:
+        _write_json(args.json, result)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``wbc`` command."""
     from .controllers import LAWS
@@ -207,6 +218,13 @@ def build_parser() -> argparse.ArgumentParser:
     stab.add_argument("--json", default=None)
     stab.add_argument("--show", type=int, default=8, help="eigenvalues to print")
     stab.set_defaults(func=_cmd_stability)
+
+    bench = sub.add_parser("bench", help="time the controller tick, simulator steps, RTF")
+    bench.add_argument("--robot", default="icub")
+    bench.add_argument("--contacts", choices=CONTACT_SETS, default="two-feet")
+    bench.add_argument("--quick", action="store_true", help="few repetitions (smoke test)")
+    bench.add_argument("--json", default=None)
+    bench.set_defaults(func=_cmd_bench)
     return parser
 
 

@@ -1,5 +1,13 @@
-"""Analyses of a robot model: modal analysis of its elastic joints."""
+"""Analyses: modal analysis of elastic joints, linearization and stability of closed loops."""
 
+from .linearization import Linearization, RigidClosedLoop, linearize
 from .modal import Modes, modal_analysis, natural_frequencies
 
-__all__ = ["Modes", "modal_analysis", "natural_frequencies"]
+__all__ = [
+    "Linearization",
+    "Modes",
+    "RigidClosedLoop",
+    "linearize",
+    "modal_analysis",
+    "natural_frequencies",
+]

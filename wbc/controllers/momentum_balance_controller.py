@@ -63,6 +63,8 @@ class ControllerStatus:
         wrenches: Contact wrenches f, LOCAL_WORLD_ALIGNED, shape (6 n_c,).
         solve_time: Time spent in the QP solver [s].
         tick_time: Time of the whole :meth:`compute` call [s].
+        stage_times: Time of each stage [s]: dynamics (state update), assembly (tasks and
+            the affine torque map), QP (build and solve), torque map (τ = Φ f + t₀, checks).
         iterations: QP solver iterations.
         com_error: x_com − x_com^d, world frame, shape (3,) [m].
         joint_error: q_a − q_a^d, shape (na,) [rad].
@@ -75,6 +77,7 @@ class ControllerStatus:
     wrenches: np.ndarray = field(default_factory=lambda: np.zeros(0))
     solve_time: float = 0.0
     tick_time: float = 0.0
+    stage_times: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     iterations: int = 0
     com_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
     joint_error: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -188,6 +191,7 @@ class MomentumBalanceController:
             [] if welded else wrench_constraints,
             robot.na,
             n_contacts=len(surfaces),
+            n_consistency=self._n_passive(robot, surfaces),
             torque_limits=robot.torque_limits if torque_limits else None,
         )
         data = robot.model.createData()
@@ -197,6 +201,7 @@ class MomentumBalanceController:
         nb = robot.n_base
         self._act = robot.actuated_v
         self._act_j = robot.actuated_v - nb
+        self._act_grid = np.ix_(self._act_j, self._act_j)
         self.qa_desired0 = q_desired[robot.actuated_q]
         self._joint_q = self.momentum_task._joint_q
         self._posture_reference = (
@@ -210,6 +215,11 @@ class MomentumBalanceController:
         self.status = ControllerStatus(
             wrenches=np.zeros(6 * len(contacts)), joint_error=np.zeros(robot.na)
         )
+
+    @staticmethod
+    def _n_passive(robot: Robot, surfaces: Sequence[object]) -> int:
+        """Rank lost by Λ = J M⁻¹ B to the passive joints (0 without elastic joints)."""
+        return min(len(robot.elastic_joints), 6 * len(surfaces))
 
     @staticmethod
     def _standing(robot: Robot, contacts: tuple[str, ...]) -> np.ndarray:
@@ -243,6 +253,7 @@ class MomentumBalanceController:
         q, v = self.robot.check_state(q, v)
         state = self.state
         state.update(q, v)
+        t_dynamics = time.perf_counter()
         x_d, dx_d, ddx_d = self.com_reference.sample(t)
         ref = self._posture_reference
         if ref is not None:
@@ -264,10 +275,24 @@ class MomentumBalanceController:
         minv_jt, minv_h = sol[:, :nc6], sol[:, nc6]
         lam = minv_jt[act].T  # Λ = J M⁻¹ B, (6 n_c, na)
         m_bar, h_bar, j_bar = state.block_diagonal()
-        if self.law == "default":
+        consistency = None
+        weighted = self.law == "default"
+        if self.qp.n_consistency:
+            # Passive joints: Λ loses rank. Truncated (weighted) pseudo-inverse, and the QP keeps
+            # to the wrenches the actuators can produce: U_⊥ᵀ (J M⁻¹ (h − Jᵀ f) − J̇ν) = 0.
+            chol = np.linalg.cholesky(m_bar[self._act_grid]) if weighted else np.eye(self.robot.na)
+            u, sv, vt = np.linalg.svd(lam @ chol, full_matrices=True)
+            rank = nc6 - self.qp.n_consistency
+            lam_pinv = chol @ (vt[:rank].T / sv[:rank]) @ u[:, :rank].T
+            u_perp = u[:, rank:].T
+            consistency = (
+                -u_perp @ (state.J @ minv_jt),
+                -u_perp @ (state.J @ minv_h - state.Jdot_v),
+            )
+        elif weighted:
             # Dynamically consistent inverse: weighted by M̄_a, it spends no torque where the
             # joints are light (arms), which the plain inverse would use as reaction wheels.
-            w = m_bar[np.ix_(act_j, act_j)]
+            w = m_bar[self._act_grid]
             lw = lam @ w
             gram = lw @ lam.T
             gram[np.diag_indices(nc6)] += PINV_DAMPING
@@ -283,14 +308,20 @@ class MomentumBalanceController:
             v[act] - dqa_d,
             h_bar[act_j],
             j_bar[:, act_j],
-            m_bar[np.ix_(act_j, act_j)],
+            m_bar[self._act_grid],
             null,
             self._ddqa_d,
         )
         phi = -lam_pinv @ (state.J @ minv_jt) + null @ psi
         t0 = lam_pinv @ (state.J @ minv_h - state.Jdot_v) + null @ c0
+        t_assembly = time.perf_counter()
         result = self.qp.solve(
-            phi, t0, state.wrench_map, hdot_star - state.gravity_wrench, state.contact_rotations
+            phi,
+            t0,
+            state.wrench_map,
+            hdot_star - state.gravity_wrench,
+            state.contact_rotations,
+            consistency,
         )
         previous = self.status
         status = ControllerStatus(
@@ -303,6 +334,7 @@ class MomentumBalanceController:
         status.com_error = state.com - x_d
         status.joint_error = q[self.robot.actuated_q] - qa_d
         status.momentum_error = self.momentum_task.error.copy()
+        t_qp = time.perf_counter()
         tau = phi @ result.f + t0
         if result.status == FAILED or not np.all(np.isfinite(tau)):
             status.qp_status = FAILED
@@ -311,7 +343,14 @@ class MomentumBalanceController:
             status.wrenches = result.f.copy()
             status.momentum_rate_achieved = state.momentum_rate(result.f)
             self._last_tau = tau
-        status.tick_time = time.perf_counter() - start
+        end = time.perf_counter()
+        status.tick_time = end - start
+        status.stage_times = (
+            t_dynamics - start,
+            t_assembly - t_dynamics,
+            t_qp - t_assembly,
+            end - t_qp,
+        )
         self.status = status
         return tau
 

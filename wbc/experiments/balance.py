@@ -2,6 +2,14 @@
 
 This is what ``wbc balance`` runs and what sweeps repeat: the model is built inside the call,
 so a :class:`BalanceSpec` (plain, serializable data) is all a worker needs.
+
+Optional disturbances (all off by default, so that the default run is unchanged): a push on a
+frame, a controller model that differs from the simulated robot (link masses and one body's
+centre of mass), Gaussian noise on the measured state, and a scaling of the gain preset. When
+the controller's model or measurements differ from the simulated robot, the CoM and joint
+errors in the metrics are measured on the *true* (simulated) state with the true model, not on
+what the controller believes; the CoM reference is then shifted by the controller's CoM error
+at the desired posture (the part of the error that no controller could remove).
 """
 
 from __future__ import annotations
@@ -15,6 +23,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..controllers.gains import BalanceGains, resolve_gains
 from ..controllers.momentum_balance_controller import LAWS, momentum_balance
 from ..exceptions import ChoiceError, InvalidParameter, SimulationDiverged
 from ..model.loading import load_robot
@@ -45,6 +54,26 @@ class BalanceSpec:
         seed: Seed of the initial perturbation (None: start exactly at the equilibrium).
         elastic_ankles: Stiffness of series-elastic joints after both ankle pitch joints
             [N·m/rad] (None: rigid ankles).
+        push_force: Force of a push on ``push_frame`` [N], shape (3,), world axes
+            (LOCAL_WORLD_ALIGNED, at the frame origin); all zeros: no push.
+        push_frame: Frame pushed, e.g. ``"root_link"`` (pelvis) or ``"chest"`` on iCub.
+        push_start: Start of the push [s].
+        push_duration: Duration of the push [s] (impulse = force × duration [N·s]).
+        mass_error: Relative error of the controller's link masses: the controller's model has
+            every link mass and rotational inertia scaled by (1 + mass_error) [-] (> −1).
+        com_error: Error of the controller's whole-body CoM [m], shape (3,), world axes, at
+            the standing configuration: the CoM of ``com_error_link``'s body is moved (in the
+            controller's model only) so that the whole-body CoM moves by this vector.
+        com_error_link: Link whose CoM is moved for ``com_error`` (None: the heaviest body).
+        noise_q: Std of Gaussian noise on the measured configuration, applied on the tangent
+            space, q_meas = q ⊕ n with n ~ N(0, noise_q² I_nv) [rad] ([m] for the base
+            translation, LOCAL frame).
+        noise_v: Std of Gaussian noise on the measured velocity, v_meas = v + n [rad/s]
+            ([m/s] for the base translation, LOCAL frame).
+        momentum_gain_scale: s > 0 scaling the momentum gains, K_p → s K_p, K_i → s² K_i
+            (the momentum loop's natural frequency times s, same damping ratio).
+        posture_gain_scale: s > 0 scaling the postural gains, K_p^j → s K_p^j,
+            K_d^j → √s K_d^j (same damping ratio).
     """
 
     robot: str = "icub"
@@ -59,8 +88,48 @@ class BalanceSpec:
     dt: float = 1e-3
     seed: int | None = None
     elastic_ankles: float | None = None
+    push_force: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    push_frame: str = "root_link"
+    push_start: float = 0.1
+    push_duration: float = 0.1
+    mass_error: float = 0.0
+    com_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    com_error_link: str | None = None
+    noise_q: float = 0.0
+    noise_v: float = 0.0
+    momentum_gain_scale: float = 1.0
+    posture_gain_scale: float = 1.0
 
     def __post_init__(self) -> None:
+        for name in ("push_force", "com_error"):
+            value = getattr(self, name)
+            try:
+                vec = tuple(float(x) for x in value)
+            except (TypeError, ValueError) as err:
+                raise InvalidParameter(name, value, "must be 3 numbers") from err
+            if len(vec) != 3 or not all(math.isfinite(x) for x in vec):
+                raise InvalidParameter(name, value, "must be 3 finite numbers")
+            object.__setattr__(self, name, vec)  # lists (TOML, JSON) become hashable tuples
+        for name, low, strict in (
+            ("push_start", 0.0, False),
+            ("push_duration", 0.0, True),
+            ("mass_error", -1.0, True),
+            ("noise_q", 0.0, False),
+            ("noise_v", 0.0, False),
+            ("momentum_gain_scale", 0.0, True),
+            ("posture_gain_scale", 0.0, True),
+        ):
+            value = getattr(self, name)
+            ok = (
+                isinstance(value, int | float)
+                and not isinstance(value, bool)
+                and math.isfinite(value)
+                and (value > low if strict else value >= low)
+            )
+            if not ok:
+                raise InvalidParameter(
+                    name, value, f"must be a finite number {'>' if strict else '>='} {low:g}"
+                )
         if self.contacts not in CONTACT_SETS:
             raise ChoiceError("contacts", self.contacts, CONTACT_SETS)
         if self.sim not in SIMULATORS:
@@ -141,6 +210,73 @@ def build_robot_for(spec: BalanceSpec, geometry: bool = False) -> Robot:
     return load_robot(spec.robot, elastic=additions, geometry=geometry)
 
 
+def _heaviest_body(model: pin.Model) -> int:
+    return int(np.argmax([inertia.mass for inertia in model.inertias]))
+
+
+def controller_robot_for(spec: BalanceSpec, robot: Robot) -> Robot:
+    """The robot as the controller models it: ``robot`` itself, or a copy with model errors.
+
+    The copy has every body's mass and rotational inertia scaled by (1 + ``mass_error``), then
+    the CoM of one body moved by c_j ← c_j + R_j(q0)ᵀ δ M / m_j (δ = ``com_error`` in world
+    axes, M and m_j the controller's total and body masses, R_j the body's orientation at the
+    standing configuration ``robot.q0``), so that the controller's whole-body CoM at q0 is the
+    true one (scaled masses do not move it) plus δ.
+
+    Raises:
+        FrameNotFound: ``com_error_link`` is not a frame of the model.
+    """
+    if spec.mass_error == 0.0 and not any(spec.com_error):
+        return robot
+    model = pin.Model(robot.model)
+    scale = 1.0 + spec.mass_error
+    for j in range(model.njoints):
+        # Attribute setters, not pin.Inertia(m, c, I): some URDF bodies have a zero rotational
+        # inertia, which the constructor rejects.
+        inertia = pin.Inertia(model.inertias[j])
+        inertia.mass = inertia.mass * scale
+        inertia.inertia = inertia.inertia * scale
+        model.inertias[j] = inertia
+    if any(spec.com_error):
+        if spec.com_error_link is None:
+            body = _heaviest_body(model)
+        else:
+            body = int(model.frames[robot.frame_id(spec.com_error_link)].parentJoint)
+        data = model.createData()
+        pin.forwardKinematics(model, data, robot.q0)
+        total = float(sum(inertia.mass for inertia in model.inertias))
+        inertia = pin.Inertia(model.inertias[body])
+        if inertia.mass <= 0:
+            raise InvalidParameter("com_error_link", spec.com_error_link, "its body has no mass")
+        shift = data.oMi[body].rotation.T @ np.asarray(spec.com_error) * (total / inertia.mass)
+        inertia.lever = inertia.lever + shift  # rotational inertia about the CoM unchanged
+        model.inertias[body] = inertia
+    fields = {name: getattr(robot, name) for name in robot.__dataclass_fields__}
+    fields["model"] = model
+    return Robot(**fields)
+
+
+def gains_for(spec: BalanceSpec, robot: Robot, contacts: tuple[str, ...]) -> Any:
+    """The spec's gains: the preset name (or None), or the preset scaled as the spec asks."""
+    if spec.momentum_gain_scale == 1.0 and spec.posture_gain_scale == 1.0:
+        return spec.gains
+    base: BalanceGains = resolve_gains(robot, spec.gains, contacts)
+    s_m, s_p = spec.momentum_gain_scale, spec.posture_gain_scale
+    mom = base.momentum
+    momentum = type(mom)(
+        kp_linear=mom.kp_linear * s_m,
+        ki_linear=mom.ki_linear * s_m**2,
+        kp_angular=mom.kp_angular * s_m,
+        ki_angular=mom.ki_angular * s_m**2,
+    )
+    return BalanceGains(
+        momentum=momentum,
+        posture_kp=base.posture_kp * s_p,
+        posture_kd=base.posture_kd * math.sqrt(s_p),
+        name=f"{base.name}×({s_m:g},{s_p:g})",
+    )
+
+
 def run_balance(
     spec: BalanceSpec,
     *,
@@ -160,6 +296,10 @@ def run_balance(
     """
     robot = robot if robot is not None else build_robot_for(spec)
     contacts = _contacts(robot, spec.contacts)
+    believed = controller_robot_for(spec, robot)
+    noisy = spec.noise_q > 0 or spec.noise_v > 0
+    measured_true = believed is robot and not noisy
+    rng = np.random.default_rng([0 if spec.seed is None else spec.seed, 1])
     reference = (
         Sinusoid(amplitude=spec.amplitude, frequency=spec.frequency, axis=spec.axis)
         if spec.amplitude > 0
@@ -167,7 +307,12 @@ def run_balance(
     )
     welded = spec.sim == "rigid"
     controller = momentum_balance(
-        robot, contacts, law=spec.law, gains=spec.gains, com_reference=reference, welded=welded
+        believed,
+        contacts,
+        law=spec.law,
+        gains=gains_for(spec, believed, contacts),
+        com_reference=reference,
+        welded=welded,
     )
     sim = Simulator(
         robot,
@@ -179,6 +324,16 @@ def run_balance(
     )
     if spec.seed is not None:
         sim.reset(seed=spec.seed)
+    if any(spec.push_force):
+        sim.add_push(
+            spec.push_frame, spec.push_force, start=spec.push_start, duration=spec.push_duration
+        )
+    actuated_q = robot.actuated_q
+    # CoM offset of the controller's model at the desired posture: the true reference is the
+    # controller's reference minus this offset (zero without model errors).
+    com_offset = pin.centerOfMass(
+        believed.model, believed.model.createData(), controller.q_desired
+    ) - pin.centerOfMass(robot.model, robot.model.createData(), controller.q_desired)
     n = max(1, round(spec.duration / spec.dt))
     period_ticks = round(1.0 / (spec.frequency * spec.dt)) if spec.amplitude > 0 else 0
     com_err = np.zeros(n)
@@ -192,7 +347,10 @@ def run_balance(
     pin.framesForwardKinematics(model, data, sim.q)
     feet0 = [data.oMf[f].translation.copy() for f in feet_ids]
     slip = lift = 0.0
-    series: dict[str, list[Any]] = {k: [] for k in ("time", "q", "com", "com_ref", "tau")}
+    series: dict[str, list[Any]] = {
+        k: []
+        for k in ("time", "q", "com", "com_ref", "tau", "joint_error_norm", "momentum_error_norm")
+    }
     diverged_at = None
     k = 0
     bar = _progress(progress, spec.duration)
@@ -200,15 +358,27 @@ def run_balance(
     try:
         for k in range(n):
             t, q, v = sim.time, sim.q, sim.v
-            tau = controller.compute(t, q, v)
+            q_meas, v_meas = q, v
+            if noisy:
+                q_meas = pin.integrate(model, q, spec.noise_q * rng.standard_normal(model.nv))
+                v_meas = v + spec.noise_v * rng.standard_normal(model.nv)
+            tau = controller.compute(t, q_meas, v_meas)
             status = controller.status
             sim.actuate(tau)
             statuses[status.qp_status] += 1
-            com_err[k] = np.linalg.norm(status.com_error)
-            joint_err[k] = np.linalg.norm(status.joint_error)
+            if measured_true:
+                com_err[k] = np.linalg.norm(status.com_error)
+                joint_err[k] = np.linalg.norm(status.joint_error)
+                com_z[k] = controller.state.com[2]
+            else:  # the errors of the true state, with the true model
+                com = pin.centerOfMass(model, data, q)
+                com_ref = controller.state.com - status.com_error - com_offset
+                com_err[k] = np.linalg.norm(com - com_ref)
+                q_err = status.joint_error + (q[actuated_q] - q_meas[actuated_q])
+                joint_err[k] = np.linalg.norm(q_err)
+                com_z[k] = com[2]
             mom_err[k] = np.linalg.norm(status.momentum_error)
             ticks[k] = status.tick_time
-            com_z[k] = controller.state.com[2]
             if k % 10 == 0:
                 pin.framesForwardKinematics(model, data, sim.q)
                 for f, p0 in zip(feet_ids, feet0, strict=True):
@@ -221,6 +391,8 @@ def run_balance(
                 series["com"].append(controller.state.com.copy())
                 series["com_ref"].append(controller.state.com - status.com_error)
                 series["tau"].append(tau.copy())
+                series["joint_error_norm"].append(joint_err[k])
+                series["momentum_error_norm"].append(mom_err[k])
             if viewer is not None:
                 viewer.display(
                     q,

@@ -93,6 +93,8 @@ class Robot:
         actuated_joints: Names of the actuated 1-DoF joints, in model order.
         elastic_joints: Passive spring-damper joints, in model order.
         torque_limits: Actuated torque limits from the URDF, shape (na,) [N·m].
+        actuated_v: Velocity indices of the actuated joints, shape (na,) (derived).
+        actuated_q: Configuration indices of the actuated joints, shape (na,) (derived).
         q0: Standing configuration (both soles flat on z = 0), shape (nq,).
         q0_left_foot: Standing on the left sole, the other foot lifted, shape (nq,), or None.
         floating_base: Whether the root joint is a free flyer.
@@ -124,6 +126,9 @@ class Robot:
         model = self.model
         self.actuated_v = np.array(
             [model.joints[self.joint_id(n)].idx_v for n in self.actuated_joints], dtype=int
+        )
+        self.actuated_q = np.array(
+            [model.joints[self.joint_id(n)].idx_q for n in self.actuated_joints], dtype=int
         )
         self.elastic_v = np.array([e.idx_v for e in self.elastic_joints], dtype=int)
         self.elastic_q = np.array([e.idx_q for e in self.elastic_joints], dtype=int)
@@ -196,13 +201,6 @@ class Robot:
     def joint_positions(self, q: np.ndarray) -> np.ndarray:
         """Actuated joint angles q_j from a configuration, shape (na,) [rad]."""
         return np.asarray(q)[self.actuated_q]
-
-    @property
-    def actuated_q(self) -> np.ndarray:
-        """Configuration indices of the actuated joints, shape (na,)."""
-        return np.array(
-            [self.model.joints[self.joint_id(n)].idx_q for n in self.actuated_joints], dtype=int
-        )
 
     # ---------------------------------------------------------------- checks
     def check_state(self, q: Any, v: Any = None) -> tuple[np.ndarray, np.ndarray]:

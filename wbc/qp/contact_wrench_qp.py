@@ -9,10 +9,13 @@ Hard problem::
     s.t.  X f = Ḣ* − (m g, 0)            (momentum task)
           G_k f_k ≤ h_k                   (friction pyramid, f_z ≥ f_min, CoP, torsion)
           τ_min ≤ Φ f + t₀ ≤ τ_max        (optional actuated torque limits)
+          E f = e                         (optional: wrenches the torques can produce)
 
-where τ(f) = Φ f + t₀ is the affine torque map of the controller. When it is infeasible the
-soft problem moves the momentum equality into the cost with weight w (status ``SOFT``); when
-that fails too, the caller keeps its last safe torques (status ``FAILED``).
+where τ(f) = Φ f + t₀ is the affine torque map of the controller. The rows E f = e appear
+when passive (elastic) joints make some contact wrenches unreachable by any actuator torque.
+When the problem is infeasible the soft problem moves the momentum equality into the cost
+with weight w (status ``SOFT``); when that fails too, the caller keeps its last safe torques
+(status ``FAILED``).
 """
 
 from __future__ import annotations
@@ -55,6 +58,7 @@ class ContactWrenchQP:
             sequence for welded (bilateral) contacts, whose wrenches are unconstrained.
         n_torques: Number of actuated torques na.
         n_contacts: Number of contacts n_c (default: one per constraint).
+        n_consistency: Number of rows of E f = e (passive directions of the torque map).
         torque_limits: |τ| bounds, shape (na,) [N·m], or None for no torque-limit rows.
         regularization: ε, the weight of ‖f‖² relative to ‖τ‖².
         soft_weight: w, the weight of the momentum error in the soft problem.
@@ -67,6 +71,7 @@ class ContactWrenchQP:
         n_torques: int,
         *,
         n_contacts: int | None = None,
+        n_consistency: int = 0,
         torque_limits: np.ndarray | None = None,
         regularization: float = 1e-5,
         soft_weight: float = 1e4,
@@ -97,8 +102,9 @@ class ContactWrenchQP:
         self._n_wrench_rows = n_wrench_rows
         self._H = np.zeros((self.n, self.n))
         self._g = np.zeros(self.n)
-        self.hard = ProxQPSolver(self.n, 6, n_in, max_iter=max_iter)
-        self.soft = ProxQPSolver(self.n, 0, n_in, max_iter=max_iter)
+        self.n_consistency = n_consistency
+        self.hard = ProxQPSolver(self.n, 6 + n_consistency, n_in, max_iter=max_iter)
+        self.soft = ProxQPSolver(self.n, n_consistency, n_in, max_iter=max_iter)
         self.last_problem: Problem | None = None
 
     def problem(
@@ -108,6 +114,7 @@ class ContactWrenchQP:
         wrench_map: np.ndarray,
         rhs: np.ndarray,
         rotations: np.ndarray,
+        consistency: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> Problem:
         """The hard problem for this tick (also used to inspect what the QP was asked).
 
@@ -117,6 +124,7 @@ class ContactWrenchQP:
             wrench_map: X, shape (6, 6 n_c).
             rhs: Ḣ* − (m g, 0), shape (6,).
             rotations: Contact frame orientations, shape (n_c, 3, 3).
+            consistency: (E, e), shapes (n_consistency, 6 n_c) and (n_consistency,).
         """
         eps = self.regularization
         np.matmul(phi.T, phi, out=self._H)
@@ -133,7 +141,13 @@ class ContactWrenchQP:
             self._C[r:] = phi
             self._l[r:] = -self.torque_limits - t0
             self._u[r:] = self.torque_limits - t0
-        return Problem(self._H, self._g, wrench_map, rhs, self._C, self._l, self._u)
+        a_eq, b_eq = wrench_map, rhs
+        if self.n_consistency:
+            if consistency is None:
+                raise InvalidParameter("consistency", None, "this QP needs the E f = e rows")
+            a_eq = np.vstack([wrench_map, consistency[0]])
+            b_eq = np.concatenate([rhs, consistency[1]])
+        return Problem(self._H, self._g, a_eq, b_eq, self._C, self._l, self._u)
 
     def solve(
         self,
@@ -142,9 +156,10 @@ class ContactWrenchQP:
         wrench_map: np.ndarray,
         rhs: np.ndarray,
         rotations: np.ndarray,
+        consistency: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> WrenchSolution:
         """Solve for the contact wrenches (arguments as in :meth:`problem`)."""
-        prob = self.problem(phi, t0, wrench_map, rhs, rotations)
+        prob = self.problem(phi, t0, wrench_map, rhs, rotations, consistency)
         self.last_problem = prob
         sol = self.hard.solve(prob)
         if sol.found:
@@ -153,8 +168,8 @@ class ContactWrenchQP:
         soft = Problem(
             prob.H + 2.0 * w * wrench_map.T @ wrench_map,
             prob.g - 2.0 * w * wrench_map.T @ rhs,
-            np.zeros((0, self.n)),
-            np.zeros(0),
+            prob.A[6:],
+            prob.b[6:],
             prob.C,
             prob.l,
             prob.u,

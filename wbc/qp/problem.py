@@ -44,13 +44,16 @@ class Problem:
 
         proxsuite 0.8 reports SOLVED for a box with l > u: this check runs before it.
         """
-        for name in ("H", "g", "A", "b", "C"):
-            if not np.all(np.isfinite(getattr(self, name))):
-                raise InvalidParameter(name, "non-finite entries", "QP data must be finite")
-        if np.any(np.isnan(self.l)) or np.any(np.isnan(self.u)):
-            raise InvalidParameter("l/u", "NaN", "QP bounds must not be NaN")
-        bad = np.flatnonzero(self.l > self.u)
-        if bad.size:
+        # One reduction per array: this runs every control tick.
+        total = self.H.sum() + self.g.sum() + self.A.sum() + self.b.sum() + self.C.sum()
+        if not np.isfinite(total):
+            for name in ("H", "g", "A", "b", "C"):
+                if not np.all(np.isfinite(getattr(self, name))):
+                    raise InvalidParameter(name, "non-finite entries", "QP data must be finite")
+        if not (self.l <= self.u).all():
+            if np.isnan(self.l).any() or np.isnan(self.u).any():
+                raise InvalidParameter("l/u", "NaN", "QP bounds must not be NaN")
+            bad = np.flatnonzero(self.l > self.u)
             raise InvalidParameter(
                 "l", self.l[bad], f"lower bound above upper bound in rows {bad.tolist()}"
             )

@@ -51,6 +51,8 @@ class ComConsistentPosture:
         self._jac = np.zeros((6 * nc + 3, robot.nv))
         self._err = np.zeros(6 * nc + 3)
         self._t: float | None = None
+        self._target: np.ndarray | None = None
+        self._residual = np.inf
         self._calls = 0
 
     def _linearize(self, com_target: np.ndarray) -> None:
@@ -79,16 +81,23 @@ class ComConsistentPosture:
         """
         q_prev = self.q.copy()
         free = self._free
-        for _ in range(self.iterations):
+        target = np.asarray(com, dtype=float)
+        converged = self._target is not None and np.array_equal(target, self._target)
+        for _ in range(0 if converged and self._residual < 1e-12 else self.iterations):
             self._linearize(com)
             jac = self._jac[:, free]
-            pinv = np.linalg.pinv(jac, rcond=1e-10)
             # Pull toward the nominal posture in the null space of the tasks, so that q^d is a
             # function of the CoM target (no drift of the reference over repeated motions).
+            # The tasks (feet + CoM) have full row rank away from singular postures:
+            # J⁺ = Jᵀ (J Jᵀ)⁻¹, with a tiny damping for safety.
             pull = pin.difference(self.model, self.q, self.q_nominal)[free]
+            gram = jac @ jac.T
+            gram[np.diag_indices_from(gram)] += 1e-12
             dq = np.zeros(self.robot.nv)
-            dq[free] = pull + pinv @ (-self._err - jac @ pull)
+            dq[free] = pull + jac.T @ np.linalg.solve(gram, -self._err - jac @ pull)
             self.q = pin.integrate(self.model, self.q, dq)
+            self._residual = float(np.abs(dq).max())
+        self._target = target.copy()
         if self._t is not None and t > self._t:
             dt = t - self._t
             velocity = pin.difference(self.model, q_prev, self.q) / dt

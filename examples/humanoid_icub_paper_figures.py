@@ -1,0 +1,60 @@
+"""Reproduce the figures of Nava et al. 2016: classical vs default law, one and two feet."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from pathlib import Path
+
+from wbc.experiments.balance import BalanceSpec, run_balance
+
+FIGURES = {
+    # name: (contacts, amplitude [m], frequency [Hz], simulator, laws)
+    "fig1_one_foot_rest": ("left-foot", 0.0, 0.3, "rigid", ("classical", "default")),
+    "fig2_one_foot_sinusoid": ("left-foot", 0.05, 0.3, "rigid", ("classical", "default")),
+    "fig3_two_feet_rest": ("two-feet", 0.0, 0.35, "rigid", ("classical", "default")),
+    "fig4_two_feet_sinusoid": ("two-feet", 0.035, 0.35, "frictional", ("classical", "default")),
+    "fig5_lemma2_literal": ("left-foot", 0.005, 0.3, "rigid", ("lemma2", "default")),
+}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
+    parser.add_argument("--seed", type=int, default=1, help="initial perturbation seed")
+    parser.add_argument("--viz", action="store_true", help="(not used: figures only)")
+    parser.add_argument("--out", default="figures", help="folder for the PNG files")
+    parser.add_argument("--only", default=None, help="comma-separated figure names")
+    args = parser.parse_args(argv)
+    from wbc.visualization import plot_comparison
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    names = args.only.split(",") if args.only else list(FIGURES)
+    for name in names:
+        contacts, amplitude, frequency, sim, laws = FIGURES[name]
+        logs = {}
+        for law in laws:
+            # At rest, a seeded perturbation of the joints shows the zero dynamics.
+            seed = args.seed if amplitude == 0 else None
+            spec = BalanceSpec(
+                contacts=contacts,
+                law=law,
+                amplitude=amplitude,
+                frequency=frequency,
+                duration=args.duration,
+                sim=sim,
+                seed=seed,
+            )
+            result = run_balance(spec, keep_series=True)
+            logs[law] = result.series
+            status = "diverged" if result.diverged else "bounded"
+            print(f"{name} {law}: {status}, max joint error {result.joint_error_max_rad:.4f} rad")
+        path = out / f"{name}.png"
+        plot_comparison(logs, path, log_scale=True)
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,205 @@
+"""Stability-regression suite: the laws' eigenvalues and closed-loop behaviour on iCub-23.
+
+Golden numbers live in ``golden_stability.json`` beside this file; a change that moves them
+beyond their tolerance fails loudly. Regenerate them deliberately with
+``WBC_UPDATE_GOLDEN=1 pytest tests/controllers/test_stability_regression.py``.
+"""
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import wbc
+from wbc.analysis.linearization import RigidClosedLoop, linearize
+from wbc.controllers import momentum_balance
+from wbc.experiments.balance import BalanceSpec, run_balance
+from wbc.simulation import Simulator
+
+GOLDEN_FILE = Path(__file__).with_name("golden_stability.json")
+UPDATE = os.environ.get("WBC_UPDATE_GOLDEN") == "1"
+_golden = json.loads(GOLDEN_FILE.read_text()) if GOLDEN_FILE.exists() else {}
+_measured: dict = {}
+
+LEFT, BOTH = ("l_sole",), ("l_sole", "r_sole")
+
+
+def golden(key, value, rel=0.05, abs_=1e-6):
+    """Compare ``value`` with the stored golden number (or record it when updating)."""
+    _measured[key] = value
+    if UPDATE:
+        return
+    assert key in _golden, f"no golden value for {key}: run with WBC_UPDATE_GOLDEN=1"
+    assert value == pytest.approx(_golden[key], rel=rel, abs=abs_), key
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _write_golden():
+    yield
+    if UPDATE:
+        merged = {**_golden, **_measured}
+        GOLDEN_FILE.write_text(json.dumps(merged, indent=2, sort_keys=True) + "\n")
+
+
+@pytest.fixture(scope="module")
+def icub():
+    return wbc.load_robot("icub", geometry=False)
+
+
+def spectrum(robot, contacts, law, gains):
+    return linearize(momentum_balance(robot, contacts, law=law, gains=gains)).eigenvalues
+
+
+# ---------------------------------------------------------------- linearization
+@pytest.mark.parametrize("gains", ["nava2016", "uniform"])
+def test_classical_law_has_three_marginal_eigenvalues(icub, gains):
+    """The classical law never feeds the angular-momentum integral back: three eigenvalues sit
+    at zero (the robot's orientation about the stance foot drifts freely); all others are
+    stable. (The issue expected a positive pair for nava2016; our model, checked against
+    simulation, gives the marginal triple instead: see the README's stability section.)"""
+    ev = spectrum(icub, LEFT, "classical", gains)
+    small = np.sort(np.abs(ev))[:3]
+    assert np.all(small < 1e-3)
+    rest = ev[np.argsort(np.abs(ev))[3:]]
+    assert rest.real.max() < -0.1
+    golden(f"classical_{gains}_one_foot_max_real_excluding_zeros", float(rest.real.max()))
+
+
+@pytest.mark.parametrize("contacts", [LEFT, BOTH], ids=["one-foot", "two-feet"])
+@pytest.mark.parametrize("gains", ["nava2016", "uniform"])
+def test_lemma2_law_is_asymptotically_stable(icub, contacts, gains):
+    ev = spectrum(icub, contacts, "lemma2", gains)
+    assert ev.real.max() < -0.1
+    golden(f"lemma2_{gains}_{len(contacts)}_feet_max_real", float(ev.real.max()))
+
+
+@pytest.mark.parametrize("contacts", [LEFT, BOTH], ids=["one-foot", "two-feet"])
+def test_default_law_is_asymptotically_stable_and_well_damped(icub, contacts):
+    ev = spectrum(icub, contacts, "default", None)
+    assert ev.real.max() < -1.0
+    golden(f"default_{len(contacts)}_feet_max_real", float(ev.real.max()))
+
+
+# ---------------------------------------------------------------- closed loop at rest
+def _perturbed_run(robot, contacts, law, gains, scale, duration, seed=3):
+    """Start from a small perturbation in minimal coordinates (feet at their welds)."""
+    controller = momentum_balance(robot, contacts, law=law, gains=gains, welded=True)
+    loop = RigidClosedLoop(controller)
+    rng = np.random.default_rng(seed)
+    q0 = loop.configuration(scale * rng.standard_normal(loop.ns))
+    sim = Simulator(robot, contact_model="rigid", q0=q0, contacts=contacts, clip_torques=False)
+    q_err, h_err = [], []
+    for _ in range(round(duration / sim.dt)):
+        sim.actuate(controller.compute(sim.time, sim.q, sim.v))
+        q_err.append(np.linalg.norm(controller.status.joint_error))
+        h_err.append(np.linalg.norm(controller.status.momentum_error))
+    return np.array(q_err), np.array(h_err)
+
+
+@pytest.mark.parametrize("contacts", [LEFT, BOTH], ids=["one-foot", "two-feet"])
+def test_lemma2_perturbed_start_converges(icub, contacts):
+    """A 1e-4 rad start converges, slowly: the postural modes decay as exp(−K̂_d t / 2) with
+    the preset's K̂_d = 0.5 1/s, after a transient growth (×30–60 in the Euclidean joint norm:
+    the M̄_j-weighted posture is soft on light joints). Larger starts (1e-2 rad) leave the
+    linear range during that transient and diverge."""
+    q_err, h_err = _perturbed_run(icub, contacts, "lemma2", "nava2016", 1e-4, 8.0)
+    assert q_err[-1000:].max() < 0.6 * q_err.max()
+    assert h_err[-1] < 0.1 * h_err.max()
+    golden(f"lemma2_perturbed_{len(contacts)}_feet_final_joint_error", float(q_err[-1]), 0.2)
+
+
+def test_classical_zero_dynamics_do_not_converge(icub):
+    """Classical law, one foot: the momentum error vanishes while the posture does not come
+    back (the marginal modes): the paper's point that H̃ → 0 does not imply q̃ → 0."""
+    q_err, h_err = _perturbed_run(icub, LEFT, "classical", "nava2016", 1e-4, 8.0)
+    assert h_err[-1] < 0.05 * h_err.max()
+    assert q_err[-1000:].min() > 0.5 * q_err.max()
+    golden("classical_perturbed_one_foot_final_joint_error", float(q_err[-1]), 0.2)
+
+
+# ---------------------------------------------------------------- CoM sinusoids
+def _sinusoid(contacts, amplitude, frequency, sim, law="default", duration=30.0):
+    return run_balance(
+        BalanceSpec(
+            contacts=contacts,
+            law=law,
+            amplitude=amplitude,
+            frequency=frequency,
+            duration=duration,
+            sim=sim,
+        )
+    )
+
+
+def test_literal_lemma2_loses_its_equilibrium_under_a_small_lateral_sinusoid():
+    """Regression for what we found: lemma2 with q_j^d fixed cannot follow even a 5 mm,
+    0.3 Hz lateral CoM sinusoid on one foot (its equilibrium disappears beyond about a
+    millimetre of lateral offset). This must keep failing with the literal law..."""
+    result = _sinusoid("left-foot", 0.005, 0.3, "rigid", law="lemma2", duration=8.0)
+    assert result.diverged
+
+
+def test_default_law_follows_the_same_small_sinusoid():
+    """... and keep passing with the default law, in the same setting."""
+    result = _sinusoid("left-foot", 0.005, 0.3, "rigid", duration=8.0)
+    assert not result.diverged and result.com_rms_m < 5e-4
+
+
+CASES = [
+    ("left-foot", 0.05, 0.3, "rigid"),
+    ("left-foot", 0.01, 0.3, "frictional"),
+    ("two-feet", 0.035, 0.35, "rigid"),
+    ("two-feet", 0.035, 0.35, "frictional"),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("contacts,amplitude,frequency,sim", CASES)
+def test_default_law_tracks_com_sinusoids_for_30_s(contacts, amplitude, frequency, sim):
+    r = _sinusoid(contacts, amplitude, frequency, sim)
+    assert not r.diverged and not r.fell
+    assert r.duration_s == pytest.approx(30.0)
+    assert r.com_rms_m < 5e-3
+    assert r.joint_error_max_rad < 0.2
+    assert set(r.qp_status_counts) == {"OK"}
+    if sim == "frictional":
+        assert r.foot_slip_max_m < 1e-3 and r.foot_lift_max_m < 1e-3
+    key = f"default_{contacts}_{sim}_{amplitude}"
+    golden(f"{key}_com_rms_m", r.com_rms_m, rel=0.3, abs_=1e-6)
+    golden(f"{key}_joint_error_max_rad", r.joint_error_max_rad, rel=0.3, abs_=1e-4)
+
+
+# ---------------------------------------------------------------- elastic ankles
+@pytest.mark.slow
+def test_series_elastic_ankles_balance_and_stay_close_to_rigid():
+    """Series-elastic ankle pitch (k = 5000 N·m/rad, lightly damped), two feet, rigid
+    simulator: balances the two-feet sinusoid for 30 s; over three decades of k the joint
+    trajectories stay within 1e-3 rad RMS of the rigid robot's. (We measured no monotonic
+    convergence in k: the difference, ≈ 3.5e-4 rad, is the same from k = 10 to 5e3 and grows
+    above, where the rotor mode hω ≫ 1 is no longer resolved at dt = 1 ms.)"""
+    from wbc.experiments.balance import build_robot_for
+
+    def run(k, duration):
+        spec = BalanceSpec(
+            contacts="two-feet",
+            amplitude=0.035,
+            frequency=0.35,
+            duration=duration,
+            sim="rigid",
+            elastic_ankles=k,
+        )
+        robot = build_robot_for(spec)
+        result = run_balance(spec, robot=robot, keep_series=True)
+        return result, result.series["q"][:, robot.actuated_q]
+
+    soft, _ = run(5000.0, 30.0)
+    assert not soft.diverged and soft.com_rms_m < 5e-3
+    assert set(soft.qp_status_counts) == {"OK"}
+    golden("elastic_5000_com_rms_m", soft.com_rms_m, rel=0.3, abs_=1e-6)
+    _, q_rigid = run(None, 4.0)
+    for k in (50.0, 500.0, 5000.0):
+        result, q = run(k, 4.0)
+        assert not result.diverged
+        assert np.sqrt(np.mean((q - q_rigid) ** 2)) < 1e-3

@@ -1,0 +1,38 @@
+"""``wbc bench --quick`` runs and reports every field (timings are not asserted: benchmarks
+are measured on demand, not in tests)."""
+
+import json
+import math
+
+from wbc.cli import main
+
+FIELDS = {
+    "tick_median_us",
+    "tick_p90_us",
+    "tick_max_us",
+    "floor_median_us",
+    "tick_over_floor",
+    "stage_dynamics_median_us",
+    "stage_assembly_median_us",
+    "stage_qp_median_us",
+    "stage_torque_map_median_us",
+    "sim_rigid_step_us",
+    "sim_frictional_step_us",
+    "realtime_factor",
+    "linearize_s",
+}
+
+
+def test_bench_quick_reports_every_field(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--quick", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert FIELDS <= set(result)
+    for key in FIELDS:
+        assert math.isfinite(result[key]) and result[key] > 0, key
+    # the stages partition the tick (up to the timer calls between them)
+    stages = sum(
+        result[f"stage_{k}_median_us"] for k in ("dynamics", "assembly", "qp", "torque_map")
+    )
+    assert 0.5 * result["tick_median_us"] < stages < 1.5 * result["tick_median_us"]
+    assert "controller tick" in capsys.readouterr().out

@@ -1,0 +1,183 @@
+"""``wbc bench``: what a control tick, a simulator step and a linearization cost.
+
+Everything is measured in this process, on this machine, in one run, so the ratios (the tick
+over the in-process *floor*: the C++ work no implementation of this formulation can avoid)
+are meaningful even on a noisy machine. Medians, p90 and max over repeated calls.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..analysis.linearization import linearize
+from ..controllers.momentum_balance_controller import momentum_balance
+from ..model.loading import load_robot
+from ..references.com_trajectories import Sinusoid
+from ..simulation.simulator import Simulator
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def _stats(samples: list[float] | np.ndarray) -> dict[str, float]:
+    arr = np.asarray(samples) * 1e6
+    return {
+        "median_us": float(np.median(arr)),
+        "p90_us": float(np.percentile(arr, 90)),
+        "max_us": float(arr.max()),
+    }
+
+
+def _time_calls(fn: Callable[[int], Any], n: int) -> list[float]:
+    out = []
+    for i in range(n):
+        start = time.perf_counter()
+        fn(i)
+        out.append(time.perf_counter() - start)
+    return out
+
+
+def run_benchmark(
+    robot_name: str = "icub", contacts: str = "two-feet", quick: bool = False
+) -> dict[str, Any]:
+    """Measure the controller tick and its stages, the floor, simulator steps, RTF, linearize.
+
+    Args:
+        robot_name: Registry name.
+        contacts: ``"two-feet"`` or ``"left-foot"``.
+        quick: Fewer repetitions (for the smoke test).
+
+    Returns:
+        A flat dict; the keys of ``wbc bench --json`` (``tick_median_us``,
+        ``floor_median_us``, ``sim_rigid_step_us``, ``sim_frictional_step_us``,
+        ``realtime_factor``, ``linearize_s``, ...).
+    """
+    n = 100 if quick else 2000
+    robot = load_robot(robot_name, geometry=False)
+    names = list(robot.contacts)
+    feet = tuple(names) if contacts == "two-feet" else (names[0],)
+    controller = momentum_balance(robot, feet, com_reference=Sinusoid(), welded=False)
+    sim = Simulator(robot, contact_model="frictional", q0=controller.q_desired, contacts=feet)
+    # Recorded states along a closed-loop run: the tick is timed on realistic inputs.
+    states = []
+    for _ in range(n):
+        states.append((sim.time, sim.q.copy(), sim.v.copy()))
+        sim.actuate(controller.compute(sim.time, sim.q, sim.v))
+    controller = momentum_balance(robot, feet, com_reference=Sinusoid(), welded=False)
+    for t, q, v in states[:20]:  # warm the QP
+        controller.compute(t, q, v)
+    ticks, stages = [], []
+    for t, q, v in states:
+        controller.compute(t, q, v)
+        ticks.append(controller.status.tick_time)
+        stages.append(controller.status.stage_times)
+    stage_arr = np.array(stages)
+
+    # Floor: computeAllTerms + feet Jacobians and drifts + the warm QP solve, same states.
+    model, data = robot.model, robot.model.createData()
+    zero = np.zeros(robot.nv)
+    frame_ids = [robot.contact(c).frame_id for c in feet]
+    problem = controller.qp.last_problem
+    solver = controller.qp.hard
+
+    def floor(i: int) -> None:
+        _, q, v = states[i]
+        pin.computeAllTerms(model, data, q, v)
+        pin.forwardKinematics(model, data, q, v, zero)
+        pin.updateFramePlacements(model, data)
+        for fid in frame_ids:
+            pin.getFrameJacobian(model, data, fid, _LWA)
+            pin.getFrameClassicalAcceleration(model, data, fid, _LWA)
+        if problem is not None:
+            solver.solve(problem, check=False)
+
+    floor_times = _time_calls(floor, n)
+
+    def sim_steps(kind: str) -> list[float]:
+        s = Simulator(robot, contact_model=kind, q0=controller.q_desired, contacts=feet)
+        ctrl = momentum_balance(robot, feet, welded=kind == "rigid")
+        taus = [ctrl.compute(s.time, s.q, s.v)]
+        out = []
+        for _ in range(n):
+            start = time.perf_counter()
+            s.actuate(taus[-1])
+            out.append(time.perf_counter() - start)
+        return out
+
+    rigid = sim_steps("rigid")
+    frictional = sim_steps("frictional")
+
+    loop_sim = Simulator(robot, contact_model="frictional", q0=controller.q_desired, contacts=feet)
+    loop_ctrl = momentum_balance(robot, feet, com_reference=Sinusoid())
+    steps = n
+    start = time.perf_counter()
+    for _ in range(steps):
+        loop_sim.actuate(loop_ctrl.compute(loop_sim.time, loop_sim.q, loop_sim.v))
+    rtf = steps * loop_sim.dt / (time.perf_counter() - start)
+
+    lin = linearize(momentum_balance(robot, feet))
+    tick = _stats(ticks)
+    floor_s = _stats(floor_times)
+    out: dict[str, Any] = {
+        "robot": robot_name,
+        "contacts": contacts,
+        "samples": n,
+        "tick_median_us": tick["median_us"],
+        "tick_p90_us": tick["p90_us"],
+        "tick_max_us": tick["max_us"],
+        "floor_median_us": floor_s["median_us"],
+        "tick_over_floor": tick["median_us"] / floor_s["median_us"],
+        "stage_dynamics_median_us": float(np.median(stage_arr[:, 0]) * 1e6),
+        "stage_assembly_median_us": float(np.median(stage_arr[:, 1]) * 1e6),
+        "stage_qp_median_us": float(np.median(stage_arr[:, 2]) * 1e6),
+        "stage_torque_map_median_us": float(np.median(stage_arr[:, 3]) * 1e6),
+        "sim_rigid_step_us": _stats(rigid)["median_us"],
+        "sim_frictional_step_us": _stats(frictional)["median_us"],
+        "realtime_factor": rtf,
+        "linearize_s": lin.elapsed,
+        "tsid": _tsid_status(),
+    }
+    return out
+
+
+def _tsid_status() -> str:
+    """Whether TSID can be compared here (the PyPI tsid 1.10.0 wheel fails with pin 4.1.0)."""
+    try:
+        import tsid  # noqa: F401
+    except Exception as err:  # any import failure: missing, or an ABI mismatch
+        return f"not available ({type(err).__name__})"
+    return "importable (comparison not implemented yet)"
+
+
+def format_benchmark(result: dict[str, Any]) -> str:
+    """A table of the benchmark's numbers."""
+    rows = [
+        (
+            "controller tick median / p90 / max",
+            f"{result['tick_median_us']:.0f} / {result['tick_p90_us']:.0f} / "
+            f"{result['tick_max_us']:.0f} µs",
+        ),
+        (
+            "  dynamics / assembly / QP / torque map",
+            " / ".join(
+                f"{result[f'stage_{k}_median_us']:.0f}"
+                for k in ("dynamics", "assembly", "qp", "torque_map")
+            )
+            + " µs",
+        ),
+        ("floor (computeAllTerms + feet + warm QP)", f"{result['floor_median_us']:.0f} µs"),
+        ("tick / floor", f"{result['tick_over_floor']:.2f}"),
+        (
+            "simulator step rigid / frictional",
+            f"{result['sim_rigid_step_us']:.0f} / {result['sim_frictional_step_us']:.0f} µs",
+        ),
+        ("closed loop real-time factor (frictional)", f"{result['realtime_factor']:.2f}"),
+        ("linearization", f"{result['linearize_s']:.2f} s"),
+        ("TSID", result["tsid"]),
+    ]
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
