@@ -1,0 +1,210 @@
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from wbc.exceptions import ChoiceError, ConfigError
+from wbc.sweeps import (
+    METRIC_FIELDS,
+    TIMING_FIELDS,
+    MissingDependency,
+    parse_sweep,
+    read_table,
+    run_point,
+    run_serial,
+    run_sweep,
+    runner,
+    write_table,
+)
+from wbc.sweeps import cli as sweep_cli
+
+# Two identical closed-loop runs in one process agree to round-off only (≈1e-16 relative in
+# the CoM after 100 ticks without noise, up to ≈1e-8 with noise: the floating-point results
+# of the solver stack depend on memory alignment), so float metrics compare with a tolerance
+# and verdicts, counts and text exactly.
+RTOL = 1e-6
+
+SPEC = {
+    "base": {"duration": 0.2, "amplitude": 0.02, "frequency": 1.0, "seed": 1},
+    "grid": {"law": ["default", "classical"], "noise_q": [0.0, 1e-3]},
+}
+
+
+def assert_same_rows(a, b):
+    assert len(a) == len(b)
+    for ra, rb in zip(a, b, strict=True):
+        assert set(ra) == set(rb)
+        for key in ra:
+            if key in TIMING_FIELDS:
+                continue
+            va, vb = ra[key], rb[key]
+            if isinstance(va, float) and not isinstance(va, bool):
+                assert va == pytest.approx(vb, rel=RTOL, abs=1e-12), key
+            else:
+                assert va == vb, key
+
+
+@pytest.fixture(scope="module")
+def serial_rows():
+    return run_serial(parse_sweep(SPEC).points())
+
+
+@pytest.fixture(scope="module")
+def client():
+    distributed = pytest.importorskip("dask.distributed")
+    cluster = distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+    )
+    with distributed.Client(cluster) as c:
+        yield c
+    cluster.close()
+
+
+def test_serial_rows_are_complete_and_deterministic(serial_rows):
+    assert [r["run"] for r in serial_rows] == [0, 1, 2, 3]
+    for row in serial_rows:
+        assert row["error"] == ""
+        assert set(METRIC_FIELDS) <= set(row)
+        assert row["bounded"] is (not (row["diverged"] or row["fell"]))
+        counts = json.loads(row["qp_status_counts"])
+        assert sum(counts.values()) == round(row["duration_s"] / 1e-3)
+        assert row["qp_not_ok"] == sum(v for k, v in counts.items() if k != "OK")
+    # same seeds -> same rows
+    assert_same_rows(run_serial(parse_sweep(SPEC).points()[2:]), serial_rows[2:])
+    # the noise changes the run
+    assert serial_rows[0]["momentum_error_max"] != serial_rows[1]["momentum_error_max"]
+
+
+def test_dask_matches_serial_and_reports_errors_in_rows(client, serial_rows):
+    points = parse_sweep(SPEC).points()
+    bad = {**points[0], "run": 4, "robot": "no_such_robot"}
+    rows = runner.run_dask([*points, bad], client=client)
+    assert_same_rows(rows[:4], serial_rows)
+    assert rows[4]["run"] == 4 and rows[4]["robot"] == "no_such_robot"
+    assert rows[4]["error"].startswith("RobotNotFound") and "icub" in rows[4]["error"]
+    assert all(rows[4][k] is None for k in METRIC_FIELDS if k not in TIMING_FIELDS)
+
+
+def _explode(point):
+    if point["run"] == 1:
+        raise RuntimeError("worker lost its mind")
+    return {"run": point["run"], "value": 2 * point["x"]}
+
+
+def test_a_task_that_raises_outside_run_point_is_a_row(client):
+    points = [{"run": i, "x": i} for i in range(3)]
+    rows = runner.run_dask(points, client=client, function=_explode)
+    assert rows[0] == {"run": 0, "value": 0} and rows[2] == {"run": 2, "value": 4}
+    assert rows[1]["run"] == 1 and "worker lost its mind" in rows[1]["error"]
+
+
+def test_identical_points_are_all_run(client):
+    """pure=False: equal points (a repeated seeded task) are not merged into one."""
+    calls = [{"run": 0, "x": 1}, {"run": 0, "x": 1}]
+    futures = client.map(_explode, calls, pure=False)
+    assert len({f.key for f in futures}) == 2
+    client.gather(futures)
+
+
+def test_per_run_values_are_checked_in_the_worker():
+    row = run_point({"run": 0, "law": "bogus", "duration": 0.01})
+    assert row["error"].startswith("ChoiceError") and "bogus" in row["error"]
+    row = run_point({"run": 0, "push_force_y": 10.0, "push_frame": "nope", "duration": 0.01})
+    assert row["error"].startswith("FrameNotFound")
+    assert row["bounded"] is None
+
+
+def test_table_round_trip(tmp_path, serial_rows):
+    rows = [*serial_rows, {**serial_rows[0], "run": 9, "error": "X: y", "com_max_m": None}]
+    rows[0] = {**rows[0], "push_force": (0.0, 1.5, 0.0)}
+    back = read_table(write_table(rows, tmp_path / "t.csv"))
+    assert back[0]["push_force"] == [0.0, 1.5, 0.0]
+    assert back[-1]["error"] == "X: y" and back[-1]["com_max_m"] is None
+    for a, b in zip(rows[1:4], back[1:4], strict=True):
+        for key in ("com_max_m", "bounded", "law", "qp_not_ok", "diverged_at_s"):
+            assert b[key] == a[key]
+    with pytest.raises(MissingDependency, match="pyarrow") if not _has("pyarrow") else _null():
+        write_table(rows, tmp_path / "t.parquet")
+
+
+def _has(module):
+    try:
+        __import__(module)
+    except ImportError:
+        return False
+    return True
+
+
+class _null:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+def test_importing_sweeps_does_not_import_dask():
+    code = "import sys, wbc.sweeps, wbc.sweeps.cli; print('dask' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_missing_dask_names_the_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)
+    with pytest.raises(MissingDependency, match=r"wbc\[sweep\]"):
+        runner.run_dask([{"run": 0}])
+
+
+def test_unknown_backend():
+    with pytest.raises(ChoiceError, match="backend"):
+        run_sweep(parse_sweep({}), backend="mpi")
+
+
+def _parser():
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="wbc")
+    sweep_cli.add_sweep_parser(parser.add_subparsers(dest="command"))
+    return parser
+
+
+@pytest.mark.parametrize(
+    ("text", "named"),
+    [("[grid]\nampltude = [0.01]\n", "ampltude"), ("[grid]\namplitude = []\n", "amplitude")],
+)
+def test_cli_fails_before_scheduling(tmp_path, monkeypatch, text, named):
+    def forbidden(*args, **kwargs):
+        raise AssertionError("something was scheduled")
+
+    monkeypatch.setattr(runner, "run_dask", forbidden)
+    monkeypatch.setattr(runner, "run_serial", forbidden)
+    monkeypatch.setattr(runner, "require_distributed", forbidden)
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    args = _parser().parse_args(["sweep", str(path), "--out", str(tmp_path / "o.csv")])
+    with pytest.raises(ConfigError, match=named):
+        args.func(args)
+    assert not (tmp_path / "o.csv").exists()
+
+
+def test_cli_serial_run_writes_table_and_plot(tmp_path, capsys):
+    path = tmp_path / "one.toml"
+    path.write_text(
+        '[base]\nduration = 0.05\namplitude = 0.0\n[grid]\nrobot = ["icub", "nobot"]\n'
+        '[plot]\nkind = "metric"\nx = "robot"\ny = "com_max_m"\n'
+    )
+    out, png = tmp_path / "r.csv", tmp_path / "r.png"
+    args = _parser().parse_args(
+        ["sweep", str(path), "--serial", "--out", str(out), "--plot", str(png)]
+    )
+    assert args.func(args) == 1  # one run raised
+    rows = read_table(out)
+    assert [r["robot"] for r in rows] == ["icub", "nobot"]
+    assert rows[0]["bounded"] is True and math.isfinite(rows[0]["com_max_m"])
+    assert rows[1]["error"].startswith("RobotNotFound")
+    assert png.stat().st_size > 1000
+    assert "1 raised" in capsys.readouterr().out
+    args = _parser().parse_args(["sweep", str(path), "--dry-run"])
+    assert args.func(args) == 0

@@ -1,0 +1,139 @@
+import math
+
+import numpy as np
+import pytest
+
+from wbc.exceptions import ConfigError
+from wbc.experiments.balance import BalanceSpec
+from wbc.sweeps import load_sweep, parse_sweep, resolve_parameters
+from wbc.sweeps.spec import parameter_names
+
+
+def test_grid_is_the_cartesian_product_in_order():
+    spec = parse_sweep(
+        {
+            "base": {"duration": 0.2},
+            "grid": {"law": ["default", "classical"], "amplitude": [1, 2, 3]},
+        }
+    )
+    points = spec.points()
+    assert len(spec) == len(points) == 6
+    assert [p["run"] for p in points] == list(range(6))
+    assert [(p["law"], p["amplitude"]) for p in points] == [
+        (law, a) for law in ("default", "classical") for a in (1, 2, 3)
+    ]
+    assert all(p["duration"] == 0.2 for p in points)
+
+
+def test_linspace_and_range_forms():
+    spec = parse_sweep(
+        {
+            "grid": {
+                "amplitude": {"linspace": [0.0, 0.1, 5]},
+                "frequency": {"range": [0.2, 1.0, 0.2]},
+            }
+        }
+    )
+    np.testing.assert_allclose(spec.grid["amplitude"], np.linspace(0, 0.1, 5))
+    np.testing.assert_allclose(spec.grid["frequency"], [0.2, 0.4, 0.6, 0.8])
+
+
+def test_random_samples_are_seeded_in_range_and_crossed_with_the_grid():
+    table = {
+        "grid": {"law": ["default", "classical"]},
+        "random": {
+            "n": 50,
+            "seed": 3,
+            "mass_error": {"uniform": [-0.1, 0.2]},
+            "seed_run": {"integers": [0, 5]},
+            "noise_q": {"loguniform": [1e-4, 1e-2]},
+            "gains": {"choice": ["nava2016", "uniform"]},
+        },
+    }
+    spec = parse_sweep(table)
+    points = spec.points()
+    assert len(points) == 100
+    first, second = points[:50], points[50:]
+    # the same samples for every grid point (common random numbers)
+    assert [p["mass_error"] for p in first] == [p["mass_error"] for p in second]
+    assert all(-0.1 <= p["mass_error"] <= 0.2 for p in points)
+    assert all(p["seed_run"] in range(5) for p in points)
+    assert all(1e-4 <= p["noise_q"] <= 1e-2 for p in points)
+    assert {p["gains"] for p in points} == {"nava2016", "uniform"}
+    assert parse_sweep(table).points() == points
+    other = parse_sweep({**table, "random": {**table["random"], "seed": 4}}).points()
+    assert [p["mass_error"] for p in other] != [p["mass_error"] for p in points]
+
+
+@pytest.mark.parametrize(
+    ("table", "named"),
+    [
+        ({"grid": {"amplitud": [0.01]}}, "amplitud"),
+        ({"base": {"pushforce": 1.0}}, "pushforce"),
+        ({"random": {"n": 2, "mass_eror": {"uniform": [0, 1]}}}, "mass_eror"),
+        ({"grid": {"amplitude": []}}, "amplitude"),
+        ({"grid": {"amplitude": {"linspace": [0.0, 0.1, 0]}}}, "amplitude"),
+        ({"grid": {"frequency": {"range": [1.0, 0.5, 0.1]}}}, "frequency"),
+        ({"random": {"n": 2, "mass_error": {"uniform": [0.2, 0.1]}}}, "mass_error"),
+        ({"random": {"n": 2, "gains": {"choice": []}}}, "gains"),
+        ({"random": {"n": 2, "seed_run": {"integers": [3, 3]}}}, "seed_run"),
+        ({"random": {"n": 0, "mass_error": {"uniform": [0, 1]}}}, "n"),
+        ({"random": {"n": 2, "mass_error": {"gamma": [1, 1]}}}, "gamma"),
+        ({"grids": {}}, "grids"),
+        ({"grid": {"amplitude": 0.01}}, "amplitude"),
+        ({"grid": {"law": ["default"]}, "plot": {"x": "frequency"}}, "frequency"),
+        (
+            {"grid": {"mass_error": [0.1]}, "random": {"n": 1, "mass_error": {"uniform": [0, 1]}}},
+            "mass_error",
+        ),
+    ],
+)
+def test_bad_specs_fail_naming_the_culprit(table, named):
+    with pytest.raises(ConfigError, match=named):
+        parse_sweep(table)
+
+
+def test_load_sweep_names_the_file(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text("[grid]\namplitude = []\n")
+    with pytest.raises(ConfigError, match=r"bad\.toml.*amplitude"):
+        load_sweep(path)
+    path.write_text("[grid\n")
+    with pytest.raises(ConfigError, match=r"bad\.toml"):
+        load_sweep(path)
+    with pytest.raises(ConfigError):
+        load_sweep(tmp_path / "missing.toml")
+
+
+def test_every_balance_field_is_a_parameter():
+    names = set(parameter_names())
+    assert set(BalanceSpec.__dataclass_fields__) <= names
+
+
+def test_resolve_parameters_folds_aliases():
+    kwargs = resolve_parameters(
+        {"run": 3, "push_impulse_y": 6.0, "push_duration": 0.2, "com_error_x": 0.01, "seed_run": 7}
+    )
+    assert kwargs["push_force"] == (0.0, 30.0, 0.0)  # F = impulse / duration
+    assert kwargs["com_error"] == (0.01, 0.0, 0.0)
+    assert kwargs["seed"] == 7 and "run" not in kwargs
+    spec = BalanceSpec(**kwargs)
+    assert math.hypot(*spec.push_force) * spec.push_duration == pytest.approx(6.0)
+    # the default push duration is used when the sweep does not set it
+    kwargs = resolve_parameters({"push_impulse_x": 1.0, "push_force_z": -5.0})
+    assert kwargs["push_force"] == (1.0 / BalanceSpec.push_duration, 0.0, -5.0)
+    with pytest.raises(ConfigError, match="bogus"):
+        resolve_parameters({"bogus": 1})
+
+
+def test_example_specs_parse(pytestconfig):
+    folder = pytestconfig.rootpath / "examples" / "sweeps"
+    files = sorted(folder.glob("*.toml"))
+    assert {f.stem for f in files} >= {"smoke", "push_lateral", "stability_one_foot_rigid"}
+    for path in files:
+        spec = load_sweep(path)
+        points = spec.points()
+        assert len(points) == len(spec) >= 1
+        for point in points[:3]:
+            BalanceSpec(**resolve_parameters(point))  # every value is valid
+    assert len(load_sweep(folder / "smoke.toml")) == 4
