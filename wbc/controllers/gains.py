@@ -163,7 +163,12 @@ def _posture_vector(robot: Robot, table: Any, contacts: Sequence[str], key: str)
             joints = [group]
         else:
             raise ChoiceError(f"{key} group", group, [*groups, *index])
-        values = np.broadcast_to(np.asarray(value, dtype=float), (len(joints),))
+        arr = np.asarray(value, dtype=float)
+        if arr.size not in (1, len(joints)):
+            raise InvalidGain(
+                key, value, f"group {group!r} needs 1 or {len(joints)} values ({joints})"
+            )
+        values = np.broadcast_to(arr.reshape(-1) if arr.size > 1 else arr, (len(joints),))
         for joint, val in zip(joints, values, strict=True):
             if joint in index:
                 out[index[joint]] = val
@@ -188,11 +193,14 @@ def gains_from_table(
         posture = table[mode]
     except KeyError as err:
         raise ConfigError(f"gain preset {name!r} has no {err} table") from err
-    momentum = MomentumGains.from_values(
-        mom["kp_linear"], mom["ki_linear"], mom["kp_angular"], mom.get("ki_angular", 0.0)
-    )
-    kp = _posture_vector(robot, posture["posture_kp"], contacts, "posture_kp")
-    kd = _posture_vector(robot, posture["posture_kd"], contacts, "posture_kd")
+    try:
+        values = (mom["kp_linear"], mom["ki_linear"], mom["kp_angular"])
+        kp_table, kd_table = posture["posture_kp"], posture["posture_kd"]
+    except KeyError as err:
+        raise ConfigError(f"gain preset {name!r} misses the key {err}") from err
+    momentum = MomentumGains.from_values(*values, mom.get("ki_angular", 0.0))
+    kp = _posture_vector(robot, kp_table, contacts, "posture_kp")
+    kd = _posture_vector(robot, kd_table, contacts, "posture_kd")
     return BalanceGains(
         momentum=momentum,
         posture_kp=_matrix("posture_kp", kp, robot.na, definite=True),
@@ -233,8 +241,10 @@ def resolve_gains(
 ) -> BalanceGains:
     """Gains from an object, a preset name, a TOML path, or None (robot default)."""
     if isinstance(gains, BalanceGains):
-        if gains.posture_kp.shape != (robot.na, robot.na):
-            raise InvalidGain("posture_kp", gains.posture_kp.shape, f"must be ({robot.na},)*2")
+        for name in ("posture_kp", "posture_kd"):
+            shape = getattr(gains, name).shape
+            if shape != (robot.na, robot.na):
+                raise InvalidGain(name, shape, f"must have shape ({robot.na}, {robot.na})")
         return gains
     if isinstance(gains, Path) or (isinstance(gains, str) and gains.endswith(".toml")):
         return load_gains(gains, robot, contacts)

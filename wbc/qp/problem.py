@@ -44,6 +44,19 @@ class Problem:
 
         proxsuite 0.8 reports SOLVED for a box with l > u: this check runs before it.
         """
+        n, n_eq, n_in = self.n, self.A.shape[0], self.C.shape[0]
+        expected = {
+            "H": (n, n),
+            "g": (n,),
+            "A": (n_eq, n),
+            "b": (n_eq,),
+            "C": (n_in, n),
+            "l": (n_in,),
+            "u": (n_in,),
+        }
+        for name, shape in expected.items():
+            if getattr(self, name).shape != shape:
+                raise InvalidParameter(name, getattr(self, name).shape, f"must have shape {shape}")
         # One reduction per array: this runs every control tick.
         total = self.H.sum() + self.g.sum() + self.A.sum() + self.b.sum() + self.C.sum()
         if not np.isfinite(total):

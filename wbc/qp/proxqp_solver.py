@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 import proxsuite
 
+from ..exceptions import InvalidParameter
 from .problem import Problem, Solution
 
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
@@ -58,6 +59,12 @@ class ProxQPSolver:
         """
         if check:
             problem.check()
+        if (problem.n, problem.A.shape[0], problem.C.shape[0]) != (self.n, self.n_eq, self.n_in):
+            raise InvalidParameter(
+                "problem",
+                (problem.n, problem.A.shape[0], problem.C.shape[0]),
+                f"this solver is sized for (n, n_eq, n_in) = {(self.n, self.n_eq, self.n_in)}",
+            )
         qp = self._qp
         start = time.perf_counter()
         if not self._initialized:

@@ -128,6 +128,8 @@ class MinimumJerk(ComReference):
 
     def __post_init__(self) -> None:
         require_finite("displacement", self.displacement)
+        if not math.isfinite(self.start):
+            raise InvalidParameter("start", self.start, "must be finite [s]")
         if not (math.isfinite(self.duration) and self.duration > 0):
             raise InvalidParameter("duration", self.duration, "must be finite and > 0 [s]")
 
@@ -154,6 +156,11 @@ class Steps(ComReference):
     def __post_init__(self) -> None:
         if len(self.displacements) != len(self.times):
             raise InvalidParameter("times", self.times, "one start time per displacement")
+        require_finite("times", self.times)
+        for d in self.displacements:
+            require_finite("displacements", d)
+        if not (math.isfinite(self.duration) and self.duration > 0):
+            raise InvalidParameter("duration", self.duration, "must be finite and > 0 [s]")
         if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
             raise InvalidParameter("times", self.times, "must be strictly increasing")
 

@@ -101,7 +101,7 @@ class ComConsistentPosture:
         if self._t is not None and t > self._t:
             dt = t - self._t
             velocity = pin.difference(self.model, q_prev, self.q) / dt
-            self.acceleration[:] = (velocity - self.velocity) / dt if self._calls > 1 else 0.0
+            self.acceleration[:] = (velocity - self.velocity) / dt if self._calls >= 1 else 0.0
             self.velocity[:] = velocity
             self._calls += 1
         self._t = t if self._t is None else max(self._t, t)

@@ -1,0 +1,252 @@
+"""One controller tick against the rigid-contact dynamics computed here with Pinocchio.
+
+The torques τ = Φ f + t₀ must make the contacts carry exactly the wrenches f the QP chose,
+with the feet not accelerating, and (status OK) the momentum change at the rate Ḣ* asked.
+No simulation: the closed-loop regression runs live elsewhere.
+"""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import wbc
+from wbc.controllers import ControllerStatus, MomentumBalanceController, momentum_balance
+from wbc.exceptions import (
+    ChoiceError,
+    ConfigError,
+    ContactNotFound,
+    InvalidParameter,
+    InvalidState,
+)
+from wbc.qp.contact_wrench_qp import ContactWrenchQP, WrenchSolution
+from wbc.qp.problem import Solution
+from wbc.references import Sinusoid
+
+ONE, TWO = ("l_sole",), ("l_sole", "r_sole")
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return wbc.load_robot("icub", geometry=False)
+
+
+def perturbed_state(robot, contacts, seed, size=0.01):
+    """Joints moved a little from the standing posture, the base keeping foot 0 in place;
+    joint rates with the base velocity that keeps foot 0 still."""
+    rng = np.random.default_rng(seed)
+    q = (robot.q0_left_foot if len(contacts) == 1 else robot.q0).copy()
+    model, data = robot.model, robot.model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    weld = data.oMf[robot.frame_id(contacts[0])].copy()
+    q[7:] += size * rng.standard_normal(robot.nq - 7)
+    pin.framesForwardKinematics(model, data, q)
+    base = pin.XYZQUATToSE3(q[:7])
+    q[:7] = pin.SE3ToXYZQUAT(weld * data.oMf[robot.frame_id(contacts[0])].inverse() * base)
+    v = np.zeros(robot.nv)
+    v[6:] = 5 * size * rng.standard_normal(robot.nv - 6)
+    jac = pin.computeFrameJacobian(model, data, q, robot.frame_id(contacts[0]), LWA)
+    v[:6] = -np.linalg.solve(jac[:, :6], jac[:, 6:] @ v[6:])
+    return q, v
+
+
+def rigid_contact_dynamics(robot, contacts, q, v, tau):
+    """(ν̇, f) of M ν̇ + h = B τ + Jᵀ f, J ν̇ + J̇ν = 0 (LOCAL_WORLD_ALIGNED wrenches)."""
+    model, data = robot.model, robot.model.createData()
+    mass = pin.crba(model, data, q)
+    mass = np.triu(mass) + np.triu(mass, 1).T
+    bias = pin.rnea(model, data, q, v, np.zeros(robot.nv))
+    pin.forwardKinematics(model, data, q, v, np.zeros(robot.nv))
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    jac = np.vstack([pin.getFrameJacobian(model, data, robot.frame_id(c), LWA) for c in contacts])
+    drift = np.concatenate(
+        [
+            pin.getFrameClassicalAcceleration(model, data, robot.frame_id(c), LWA).vector
+            for c in contacts
+        ]
+    )
+    nv, nf = robot.nv, jac.shape[0]
+    tau_full = np.zeros(nv)
+    tau_full[robot.actuated_v] = tau
+    kkt = np.block([[mass, -jac.T], [jac, np.zeros((nf, nf))]])
+    sol = np.linalg.solve(kkt, np.r_[tau_full - bias, -drift])
+    return sol[:nv], sol[nv:], jac, drift
+
+
+CASES = [(contacts, law) for contacts in (ONE, TWO) for law in ("classical", "lemma2", "default")]
+
+
+@pytest.mark.parametrize(("contacts", "law"), CASES, ids=[f"{len(c)}-{law}" for c, law in CASES])
+@pytest.mark.parametrize("welded", [False, True], ids=["unilateral", "welded"])
+def test_torques_make_the_contacts_carry_the_chosen_wrenches(robot, contacts, law, welded):
+    ctrl = momentum_balance(robot, contacts, law, welded=welded)
+    for seed in (0, 1):
+        q, v = perturbed_state(robot, contacts, seed)
+        tau = ctrl.compute(0.0, q, v)
+        status = ctrl.status
+        assert isinstance(status, ControllerStatus)
+        assert status.qp_status == "OK"
+        assert tau.shape == (robot.na,) and np.all(np.isfinite(tau))
+        acc, forces, jac, drift = rigid_contact_dynamics(robot, contacts, q, v, tau)
+        np.testing.assert_allclose(forces, status.wrenches, atol=1e-6)
+        np.testing.assert_allclose(jac @ acc + drift, 0.0, atol=1e-9)
+        # The momentum rate of the resulting motion (Pinocchio's dh_G from ν̇) is Ḣ*.
+        data = robot.model.createData()
+        pin.computeCentroidalMomentumTimeVariation(robot.model, data, q, v, acc)
+        np.testing.assert_allclose(data.dhg.vector, status.momentum_rate_desired, atol=1e-6)
+        np.testing.assert_allclose(
+            status.momentum_rate_achieved, status.momentum_rate_desired, atol=1e-6
+        )
+        # Status bookkeeping against direct computations.
+        com = pin.centerOfMass(robot.model, data, q)
+        np.testing.assert_allclose(status.com_error, com - ctrl.com_desired0, atol=1e-9)
+        hg = pin.computeCentroidalMomentum(robot.model, data, q, v).vector
+        if law != "default":
+            np.testing.assert_allclose(status.momentum_error, hg, atol=1e-9)
+            np.testing.assert_allclose(
+                status.joint_error, q[robot.actuated_q] - ctrl.q_desired[robot.actuated_q]
+            )
+
+
+def test_soft_ticks_still_apply_the_chosen_wrenches(robot):
+    """A fast base motion on one foot asks for more than friction and CoP allow: SOFT."""
+    ctrl = momentum_balance(robot, ONE, "lemma2")
+    q, _ = perturbed_state(robot, ONE, 1)
+    v = 0.2 * np.random.default_rng(1).standard_normal(robot.nv)
+    tau = ctrl.compute(0.0, q, v)
+    assert ctrl.status.qp_status == "SOFT"
+    _, forces, _, _ = rigid_contact_dynamics(robot, ONE, q, v, tau)
+    np.testing.assert_allclose(forces, ctrl.status.wrenches, atol=1e-6)
+    np.testing.assert_allclose(
+        ctrl.status.momentum_rate_achieved,
+        ctrl.state.momentum_rate(ctrl.status.wrenches),
+        atol=1e-9,
+    )
+    assert np.abs(ctrl.status.momentum_rate_achieved - ctrl.status.momentum_rate_desired).max() > 1
+
+
+def test_moving_reference_tick_is_consistent_with_the_contact_dynamics(robot):
+    ctrl = momentum_balance(
+        robot, TWO, "default", com_reference=Sinusoid(amplitude=0.02, frequency=0.5)
+    )
+    q, v = perturbed_state(robot, TWO, 3)
+    for t in (0.0, 0.4, 0.8, 1.2):
+        tau = ctrl.compute(t, q, v)
+    assert ctrl.status.qp_status == "OK"
+    acc, forces, _, _ = rigid_contact_dynamics(robot, TWO, q, v, tau)
+    np.testing.assert_allclose(forces, ctrl.status.wrenches, atol=1e-6)
+    data = robot.model.createData()
+    pin.computeCentroidalMomentumTimeVariation(robot.model, data, q, v, acc)
+    np.testing.assert_allclose(data.dhg.vector, ctrl.status.momentum_rate_desired, atol=1e-6)
+    x_d = Sinusoid(amplitude=0.02, frequency=0.5).sample(1.2, ctrl.com_desired0)[0]
+    com = pin.centerOfMass(robot.model, data, q)
+    np.testing.assert_allclose(ctrl.status.com_error, com - x_d, atol=1e-12)
+
+
+def test_torque_limits_are_respected(robot):
+    ctrl = momentum_balance(robot, TWO, "lemma2", torque_limits=True)
+    q, v = perturbed_state(robot, TWO, 4, size=0.03)
+    tau = ctrl.compute(0.0, q, v)
+    assert ctrl.status.qp_status in ("OK", "SOFT")
+    assert np.all(np.abs(tau) <= robot.torque_limits + 1e-6)
+
+
+# ---------------------------------------------------------------- never non-finite
+def failing_solution(n):
+    return Solution(False, "MAX_ITER_REACHED", np.full(n, np.nan), 300, 0.0, np.inf)
+
+
+def test_a_failed_qp_returns_the_last_safe_torques(robot, monkeypatch):
+    ctrl = momentum_balance(robot, TWO, "lemma2")
+    q, v = perturbed_state(robot, TWO, 5)
+    safe = ctrl.compute(0.0, q, v).copy()
+    safe_wrenches = ctrl.status.wrenches.copy()
+    n = ctrl.qp.n
+    monkeypatch.setattr(ctrl.qp.hard, "solve", lambda *a, **k: failing_solution(n))
+    monkeypatch.setattr(ctrl.qp.soft, "solve", lambda *a, **k: failing_solution(n))
+    q2, v2 = perturbed_state(robot, TWO, 6)
+    tau = ctrl.compute(0.01, q2, v2)
+    assert ctrl.status.qp_status == "FAILED"
+    np.testing.assert_array_equal(tau, safe)
+    np.testing.assert_array_equal(ctrl.status.wrenches, safe_wrenches)
+    tau[:] = 1e9  # the returned array is a copy: it cannot corrupt the safe torques
+    np.testing.assert_array_equal(ctrl.compute(0.02, q2, v2), safe)
+
+
+def test_a_failed_first_tick_returns_zero_torques(robot, monkeypatch):
+    ctrl = momentum_balance(robot, ONE, "classical")
+    n = ctrl.qp.n
+    monkeypatch.setattr(ctrl.qp.hard, "solve", lambda *a, **k: failing_solution(n))
+    monkeypatch.setattr(ctrl.qp.soft, "solve", lambda *a, **k: failing_solution(n))
+    tau = ctrl.compute(0.0, *perturbed_state(robot, ONE, 7))
+    assert ctrl.status.qp_status == "FAILED"
+    np.testing.assert_array_equal(tau, np.zeros(robot.na))
+
+
+def test_non_finite_wrenches_reported_ok_are_not_used(robot, monkeypatch):
+    ctrl = momentum_balance(robot, TWO, "default")
+    q, v = perturbed_state(robot, TWO, 8)
+    safe = ctrl.compute(0.0, q, v).copy()
+    bad = WrenchSolution("OK", np.full(12, np.nan), failing_solution(12))
+    monkeypatch.setattr(ContactWrenchQP, "solve", lambda self, *a: bad)
+    tau = ctrl.compute(0.01, q, v)
+    assert np.all(np.isfinite(tau))
+    np.testing.assert_array_equal(tau, safe)
+    assert ctrl.status.qp_status == "FAILED"
+
+
+# ---------------------------------------------------------------- bad inputs
+def test_nan_state_raises(robot):
+    ctrl = momentum_balance(robot, TWO, "classical")
+    q = robot.q0.copy()
+    q[10] = np.nan
+    with pytest.raises(InvalidState):
+        ctrl.compute(0.0, q, np.zeros(robot.nv))
+    v = np.zeros(robot.nv)
+    v[3] = np.inf
+    with pytest.raises(InvalidState):
+        ctrl.compute(0.0, robot.q0, v)
+    with pytest.raises(InvalidState):
+        ctrl.compute(0.0, robot.q0[:-1], np.zeros(robot.nv))
+
+
+def test_unknown_law_lists_the_laws(robot):
+    with pytest.raises(ChoiceError) as info:
+        momentum_balance(robot, TWO, "lemma3")
+    assert info.value.available == ["classical", "default", "lemma2"]
+
+
+def test_unknown_contact(robot):
+    with pytest.raises(ContactNotFound) as info:
+        momentum_balance(robot, ("l_sole", "r_foot"), "classical")
+    assert info.value.available == ["l_sole", "r_sole"]
+
+
+def test_one_foot_without_a_standing_configuration_needs_q_desired(robot):
+    with pytest.raises(ConfigError) as info:
+        momentum_balance(robot, ("r_sole",), "classical")
+    assert "q_desired" in str(info.value)
+    # Mirror of the left-foot standing posture is not needed: any given q_desired is used.
+    ctrl = MomentumBalanceController(robot, ("r_sole",), "classical", q_desired=robot.q0)
+    np.testing.assert_array_equal(ctrl.q_desired, robot.q0)
+
+
+@pytest.mark.parametrize(
+    ("contacts", "options"),
+    [
+        (("l_sole", "l_sole"), {}),
+        (("l_sole", "r_sole", "l_sole"), {}),
+        (TWO, {"law": "classical", "posture_damping_ratio": 1.0}),
+        (TWO, {"law": "lemma2", "posture_damping_ratio": 0.0}),
+        (TWO, {"law": "lemma2", "posture_damping_ratio": float("nan")}),
+    ],
+)
+def test_bad_options(robot, contacts, options):
+    with pytest.raises(InvalidParameter):
+        MomentumBalanceController(robot, contacts, **options)
+
+
+def test_bad_q_desired(robot):
+    with pytest.raises(InvalidState):
+        MomentumBalanceController(robot, TWO, "lemma2", q_desired=np.full(robot.nq, np.nan))

@@ -1,0 +1,217 @@
+"""The proxsuite adapter against closed-form QP solutions, and its own checks."""
+
+import time
+
+import numpy as np
+import pytest
+
+from wbc.exceptions import InvalidParameter
+from wbc.qp import INFINITY, Problem, ProxQPSolver, Solution
+
+
+def spd(rng, n, cond=10.0):
+    q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    return q @ np.diag(np.geomspace(1.0, cond, n)) @ q.T
+
+
+def no_inequalities(n):
+    return np.zeros((0, n)), np.zeros(0), np.zeros(0)
+
+
+def box_problem(h_diag, g, lower, upper):
+    n = len(g)
+    return Problem(np.diag(h_diag), g, np.zeros((0, n)), np.zeros(0), np.eye(n), lower, upper)
+
+
+def test_equality_qp_matches_its_kkt_solution():
+    rng = np.random.default_rng(0)
+    n, m = 8, 3
+    h, g = spd(rng, n), rng.standard_normal(n)
+    a, b = rng.standard_normal((m, n)), rng.standard_normal(m)
+    kkt = np.block([[h, a.T], [a, np.zeros((m, m))]])
+    expected = np.linalg.solve(kkt, np.r_[-g, b])[:n]
+    solver = ProxQPSolver(n, m, 0)
+    sol = solver.solve(Problem(h, g, a, b, *no_inequalities(n)))
+    assert isinstance(sol, Solution)
+    assert sol.found and sol.status == "PROXQP_SOLVED"
+    np.testing.assert_allclose(sol.x, expected, atol=1e-8)
+    assert sol.primal_residual <= 1e-8
+    assert 0 < sol.iterations <= solver.max_iter
+    assert sol.solve_time >= 0
+
+
+def test_box_qp_matches_the_projection_of_the_unconstrained_minimum():
+    """With a diagonal Hessian, the box-constrained minimum is clip(−H⁻¹g, l, u)."""
+    rng = np.random.default_rng(1)
+    n = 10
+    h_diag = rng.uniform(0.5, 5, n)
+    g = rng.standard_normal(n) * 3
+    lower = -0.4 * np.ones(n)
+    upper = 0.4 * np.ones(n)
+    lower[0], upper[1] = -INFINITY, INFINITY  # one-sided rows
+    expected = np.clip(-g / h_diag, lower, upper)
+    assert np.sum((expected == lower) | (expected == upper)) >= 3  # some bounds are active
+    sol = ProxQPSolver(n, 0, n).solve(box_problem(h_diag, g, lower, upper))
+    assert sol.found
+    np.testing.assert_allclose(sol.x, expected, atol=1e-8)
+
+
+def test_infeasible_inequalities_are_reported_not_found_within_the_cap():
+    """x₀ ≥ 1 and x₀ ≤ −1: proxsuite 0.8 says MAX_ITER_REACHED, the adapter says not found."""
+    n = 3
+    c = np.zeros((2, n))
+    c[:, 0] = 1.0
+    prob = Problem(
+        np.eye(n),
+        np.zeros(n),
+        np.zeros((0, n)),
+        np.zeros(0),
+        c,
+        np.array([1.0, -INFINITY]),
+        np.array([INFINITY, -1.0]),
+    )
+    solver = ProxQPSolver(n, 0, 2, max_iter=150)
+    start = time.perf_counter()
+    sol = solver.solve(prob)
+    assert time.perf_counter() - start < 5.0
+    assert not sol.found
+    assert sol.status != "PROXQP_SOLVED"
+    assert sol.iterations <= 150
+    assert sol.primal_residual >= 0.5  # it cannot be closer than 1 to both rows
+
+
+def test_lower_above_upper_raises_before_solving():
+    n = 4
+    prob = box_problem(np.ones(n), np.zeros(n), np.zeros(n), np.ones(n))
+    prob.l[2] = 2.0  # l > u on row 2
+    with pytest.raises(InvalidParameter) as info:
+        prob.check()
+    assert "[2]" in str(info.value)
+    solver = ProxQPSolver(n, 0, n)
+
+    class Untouchable:
+        def __getattr__(self, name):
+            raise AssertionError(f"the solver was used ({name}) before the data were checked")
+
+    real = solver._qp
+    solver._qp = Untouchable()
+    with pytest.raises(InvalidParameter):
+        solver.solve(prob)
+    solver._qp = real
+    prob.l[2] = 0.0
+    sol = solver.solve(prob)
+    assert sol.found
+    np.testing.assert_allclose(sol.x, 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("field", ["H", "g", "A", "b", "C", "l", "u"])
+def test_nan_data_raise(field):
+    n = 3
+    rng = np.random.default_rng(2)
+    prob = Problem(
+        spd(rng, n),
+        rng.standard_normal(n),
+        np.ones((1, n)),
+        np.ones(1),
+        np.eye(n),
+        -np.ones(n),
+        np.ones(n),
+    )
+    getattr(prob, field).flat[0] = np.nan
+    with pytest.raises(InvalidParameter):
+        ProxQPSolver(n, 1, n).solve(prob)
+
+
+@pytest.mark.parametrize("field", ["H", "g", "A", "b", "C"])
+def test_infinite_matrix_data_raise(field):
+    n = 2
+    prob = box_problem(np.ones(n), np.zeros(n), -np.ones(n), np.ones(n))
+    if field in ("A", "b"):
+        prob.A, prob.b = np.ones((1, n)), np.zeros(1)
+    getattr(prob, field).flat[0] = np.inf
+    with pytest.raises(InvalidParameter):
+        prob.check()
+
+
+def test_warm_start_gives_the_cold_answer_on_slowly_changing_problems():
+    rng = np.random.default_rng(3)
+    n, m, n_in = 6, 2, 6
+    h0 = spd(rng, n)
+    a = rng.standard_normal((m, n))
+    g0, dg = rng.standard_normal(n), rng.standard_normal(n)
+    warm = ProxQPSolver(n, m, n_in)
+    warm_iters = cold_iters = 0
+    for k in range(30):
+        s = 0.02 * k
+        prob = Problem(
+            h0 + s * np.eye(n),
+            g0 + s * dg,
+            a,
+            np.array([0.1 * np.sin(s), 0.2]),
+            np.eye(n),
+            -0.3 * np.ones(n),
+            0.3 * np.ones(n),
+        )
+        sol_w = warm.solve(prob)
+        sol_c = ProxQPSolver(n, m, n_in).solve(prob)
+        assert sol_w.found and sol_c.found
+        np.testing.assert_allclose(sol_w.x, sol_c.x, atol=1e-7)
+        assert prob.inequality_violation(sol_w.x) <= 1e-7
+        assert prob.equality_residual(sol_w.x) <= 1e-7
+        if k:
+            warm_iters += sol_w.iterations
+            cold_iters += sol_c.iterations
+    assert warm_iters <= cold_iters
+
+
+def test_after_a_failure_the_next_solve_is_cold_and_correct():
+    n = 2
+    solver = ProxQPSolver(n, 0, n, max_iter=50)
+    bad = box_problem(np.ones(n), np.zeros(n), np.array([1.0, -INFINITY]), np.array([1.0, 1.0]))
+    bad.C = np.array([[1.0, 0.0], [1.0, 0.0]])
+    bad.u[1] = -1.0  # x₀ = 1 and x₀ ≤ −1
+    assert not solver.solve(bad).found
+    good = box_problem(np.array([1.0, 2.0]), np.array([-0.5, 4.0]), -np.ones(n), np.ones(n))
+    sol = solver.solve(good)
+    assert sol.found
+    np.testing.assert_allclose(sol.x, [0.5, -1.0], atol=1e-9)
+
+
+def test_our_residual_check_overrides_a_solved_status():
+    """A tolerance no answer can meet: the status becomes RESIDUAL_TOO_LARGE, not found."""
+    n = 2
+    prob = box_problem(np.ones(n), np.array([-3.0, 0.0]), -np.ones(n), np.ones(n))
+    sol = ProxQPSolver(n, 0, n, tolerance=-1.0).solve(prob)
+    assert not sol.found
+    assert sol.status == "RESIDUAL_TOO_LARGE"
+
+
+def test_problem_helpers_against_direct_formulas():
+    rng = np.random.default_rng(4)
+    n = 5
+    h, g = spd(rng, n), rng.standard_normal(n)
+    a, b = rng.standard_normal((2, n)), rng.standard_normal(2)
+    c = rng.standard_normal((3, n))
+    x = rng.standard_normal(n)
+    cx = c @ x
+    lower, upper = cx + np.array([0.5, -1.0, -2.0]), cx + np.array([1.0, 0.0, 0.25])
+    prob = Problem(h, g, a, b, c, lower, upper)
+    assert prob.n == n
+    assert prob.objective(x) == pytest.approx(0.5 * x @ h @ x + g @ x)
+    assert prob.equality_residual(x) == pytest.approx(np.abs(a @ x - b).max())
+    assert prob.inequality_violation(x) == pytest.approx(0.5)  # row 0 is 0.5 below its lower
+
+
+def test_a_problem_of_the_wrong_size_raises_invalid_parameter():
+    n = 3
+    prob = Problem(
+        np.eye(n),
+        np.zeros(n),
+        np.zeros((0, n)),
+        np.zeros(0),
+        np.eye(2, n),
+        -np.ones(2),
+        np.ones(2),
+    )
+    with pytest.raises(InvalidParameter):
+        ProxQPSolver(n, 0, n).solve(prob)
