@@ -23,7 +23,7 @@ def test_balance_writes_the_summary_json(tmp_path, capsys):
     code = main(["balance", "--duration", "0.5", "--frequency", "1.0", "--json", str(out)])
     assert code == 0
     result = json.loads(out.read_text())
-    assert BALANCE_KEYS <= set(result)
+    assert set(result) >= BALANCE_KEYS
     assert result["diverged"] is False and result["fell"] is False
     assert result["qp_status_counts"] == {"OK": 500}
     assert result["com_rms_m"] < 1e-3

@@ -1,4 +1,4 @@
-"""The ``wbc`` command line: ``balance``, ``stability``, ``bench``, ``info``."""
+"""The ``wbc`` command line: ``balance``, ``stability``, ``sweep``, ``bench``, ``info``."""
 
 from __future__ import annotations
 
@@ -225,6 +225,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--quick", action="store_true", help="few repetitions (smoke test)")
     bench.add_argument("--json", default=None)
     bench.set_defaults(func=_cmd_bench)
+
+    from .sweeps.cli import add_sweep_parser
+
+    add_sweep_parser(sub)
     return parser
 
 

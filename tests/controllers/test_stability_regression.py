@@ -38,8 +38,9 @@ def golden(key, value, rel=0.05, abs_=1e-6):
 @pytest.fixture(scope="module", autouse=True)
 def _write_golden():
     yield
-    if UPDATE:
-        merged = {**_golden, **_measured}
+    if UPDATE:  # re-read: other pytest-xdist workers may have written their keys meanwhile
+        current = json.loads(GOLDEN_FILE.read_text()) if GOLDEN_FILE.exists() else {}
+        merged = {**current, **_measured}
         GOLDEN_FILE.write_text(json.dumps(merged, indent=2, sort_keys=True) + "\n")
 
 

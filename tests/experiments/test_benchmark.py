@@ -27,7 +27,7 @@ def test_bench_quick_reports_every_field(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert main(["bench", "--quick", "--json", str(out)]) == 0
     result = json.loads(out.read_text())
-    assert FIELDS <= set(result)
+    assert set(result) >= FIELDS
     for key in FIELDS:
         assert math.isfinite(result[key]) and result[key] > 0, key
     # the stages partition the tick (up to the timer calls between them)

@@ -220,3 +220,12 @@ def test_nan_state_is_rejected():
         robot.check_state(q)
     with pytest.raises(wbc.InvalidState, match="shape"):
         robot.check_state(q[:5])
+
+
+def test_missing_mesh_is_reported_with_its_path():
+    urdf = """<robot name="m"><link name="a"><visual><geometry>
+      <mesh filename="package://example-robot-data/robots/none/ghost.dae"/></geometry></visual>
+      <inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/>
+      </inertial></link></robot>"""
+    with pytest.raises(wbc.ResourceNotFound, match="ghost"):
+        build_robot(urdf, name="m", floating_base=False, package_dirs=["/nonexistent"])

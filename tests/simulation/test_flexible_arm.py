@@ -1,5 +1,7 @@
 """The shipped flexible arm in the simulator against its modal analysis."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -46,7 +48,7 @@ def test_free_oscillation_has_the_modal_frequency_and_damping(clamped_arm):
     f1, zeta1 = modes.frequencies[0], modes.damping_ratios[0]
     # semi-implicit Euler with implicit stiffness shifts ω by O((h ω)²): 1e-4 here
     assert f_sim == pytest.approx(f1 * np.sqrt(1 - zeta1**2), rel=1e-2)
-    peaks = [root[int(a / dt) : int(b / dt)].max() for a, b in zip(times[:-1], times[1:])]
+    peaks = [root[int(a / dt) : int(b / dt)].max() for a, b in itertools.pairwise(times)]
     n = len(peaks) - 1
     delta = np.log(peaks[0] / peaks[-1]) / n
     zeta_sim = delta / np.sqrt(4 * np.pi**2 + delta**2)
