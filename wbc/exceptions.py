@@ -12,6 +12,7 @@ the message, so that a typo is fixed from the message alone::
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -198,6 +199,23 @@ def require_finite(name: str, value: Sequence[float] | Any) -> None:
     arr = np.asarray(value, dtype=float)
     if not np.all(np.isfinite(arr)):
         raise InvalidParameter(name, value, "must be finite (no NaN or inf)")
+
+
+def require_number(name: str, value: Any) -> float:
+    """Return ``float(value)`` if it is a finite real number (not a bool), else raise.
+
+    Raises:
+        InvalidParameter: Not a number, a bool, NaN or infinite.
+    """
+    if isinstance(value, bool):
+        raise InvalidParameter(name, value, "must be a number")
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as err:
+        raise InvalidParameter(name, value, "must be a number") from err
+    if not math.isfinite(x):
+        raise InvalidParameter(name, value, "must be finite (no NaN or inf)")
+    return x
 
 
 def require_positive(name: str, value: float, *, allow_zero: bool = False) -> float:

@@ -25,20 +25,10 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..exceptions import InvalidParameter, require_positive
+from ..exceptions import InvalidParameter, require_number, require_positive
 
 #: Number of derivatives every reference returns (position, velocity, ..., snap).
 N_DERIVATIVES = 5
-
-
-def _finite(name: str, value: float) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError) as err:
-        raise InvalidParameter(name, value, "must be a number") from err
-    if not math.isfinite(x):
-        raise InvalidParameter(name, value, "must be finite (no NaN or inf)")
-    return x
 
 
 def smoothstep_coefficients(order: int) -> np.ndarray:
@@ -110,10 +100,10 @@ class RestToRest:
         t0: float = 0.0,
         order: int = 4,
     ) -> None:
-        self.start = _finite("start", start)
-        self.goal = _finite("goal", goal)
+        self.start = require_number("start", start)
+        self.goal = require_number("goal", goal)
         self.duration = require_positive("duration", duration)
-        self.t0 = _finite("t0", t0)
+        self.t0 = require_number("t0", t0)
         coeffs = smoothstep_coefficients(order)
         self.order = int(order)
         self._polys = [np.polynomial.Polynomial(coeffs)]
@@ -176,10 +166,10 @@ class Sinusoid:
         t0: float = 0.0,
         ramp: float = 0.0,
     ) -> None:
-        self.amplitude = _finite("amplitude", amplitude)
+        self.amplitude = require_number("amplitude", amplitude)
         self.frequency = require_positive("frequency", frequency)
-        self.offset = _finite("offset", offset)
-        self.t0 = _finite("t0", t0)
+        self.offset = require_number("offset", offset)
+        self.t0 = require_number("t0", t0)
         self.ramp = require_positive("ramp", ramp, allow_zero=True)
         self._window = RestToRest(0.0, 1.0, self.ramp, self.t0) if self.ramp > 0 else None
 

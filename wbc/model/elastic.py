@@ -45,6 +45,7 @@ from ..exceptions import (
     InvalidParameter,
     JointNotFound,
     LinkNotFound,
+    require_number,
     require_positive,
 )
 
@@ -133,17 +134,6 @@ def write_annotations(urdf: str, params: Mapping[str, ElasticParams]) -> str:
 
 
 # ------------------------------------------------------------------------------------ inputs
-def _number(name: str, value: Any) -> float:
-    """``float(value)`` if it is a finite real number, else InvalidParameter."""
-    if isinstance(value, bool):
-        raise InvalidParameter(name, value, "must be a number")
-    try:
-        x = float(value)
-    except (TypeError, ValueError) as err:
-        raise InvalidParameter(name, value, "must be a number") from err
-    if not math.isfinite(x):
-        raise InvalidParameter(name, value, "must be finite (no NaN or inf)")
-    return x
 
 
 def _segment_count(value: Any) -> int:
@@ -160,9 +150,9 @@ def _bending(name: str, value: Any) -> float | tuple[float, float]:
         values = list(value)
         if len(values) != 2:
             raise InvalidParameter(name, value, "must be a number or a pair of numbers")
-        _number(name, values[0]), _number(name, values[1])
+        require_number(name, values[0]), require_number(name, values[1])
         return (require_positive(name, values[0]), require_positive(name, values[1]))
-    _number(name, value)
+    require_number(name, value)
     return require_positive(name, value)
 
 
@@ -215,15 +205,18 @@ class Beam:
         def put(name: str, value: Any) -> None:
             object.__setattr__(self, name, value)
 
-        put("length", require_positive("length", _number("length", self.length)))
+        put("length", require_positive("length", require_number("length", self.length)))
         put("EI", _bending("EI", self.EI))
         put("mass_per_length", require_positive("mass_per_length", self.mass_per_length))
         for name in ("tip_mass", "tip_inertia"):
-            put(name, require_positive(name, _number(name, getattr(self, name)), allow_zero=True))
+            put(
+                name,
+                require_positive(name, require_number(name, getattr(self, name)), allow_zero=True),
+            )
         if self.GJ is not None:
-            put("GJ", require_positive("GJ", _number("GJ", self.GJ)))
+            put("GJ", require_positive("GJ", require_number("GJ", self.GJ)))
         if self.polar_inertia_per_length is not None:
-            value = _number("polar_inertia_per_length", self.polar_inertia_per_length)
+            value = require_number("polar_inertia_per_length", self.polar_inertia_per_length)
             put("polar_inertia_per_length", require_positive("polar_inertia_per_length", value))
         elif self.GJ is not None:
             raise InvalidParameter(
@@ -234,7 +227,7 @@ class Beam:
         for name in ("rayleigh_beta", "damping_ratio"):
             value = getattr(self, name)
             if value is not None:
-                put(name, require_positive(name, _number(name, value), allow_zero=True))
+                put(name, require_positive(name, require_number(name, value), allow_zero=True))
         if self.rayleigh_beta is not None and self.damping_ratio is not None:
             raise InvalidParameter(
                 "damping_ratio",
@@ -292,15 +285,15 @@ class Beam:
             rayleigh_beta: See :class:`Beam` [s].
             damping_ratio: See :class:`Beam` [-].
         """
-        w = require_positive("width", _number("width", width))
-        t = require_positive("thickness", _number("thickness", thickness))
-        e = require_positive("youngs_modulus", _number("youngs_modulus", youngs_modulus))
-        rho = require_positive("density", _number("density", density))
+        w = require_positive("width", require_number("width", width))
+        t = require_positive("thickness", require_number("thickness", thickness))
+        e = require_positive("youngs_modulus", require_number("youngs_modulus", youngs_modulus))
+        rho = require_positive("density", require_number("density", density))
         weak = e * w * t**3 / 12.0
         ei: float | tuple[float, float] = (weak, e * t * w**3 / 12.0) if both_axes else weak
         gj = None
         if shear_modulus is not None:
-            g = require_positive("shear_modulus", _number("shear_modulus", shear_modulus))
+            g = require_positive("shear_modulus", require_number("shear_modulus", shear_modulus))
             a, b = min(w, t), max(w, t)
             gj = g * b * a**3 * (1.0 / 3.0 - 0.21 * (a / b) * (1.0 - (a / b) ** 4 / 12.0))
         return cls(
@@ -375,8 +368,8 @@ class FlexibleLink:
         else:
             object.__setattr__(self, "EI", _bending("EI", self.EI))
         if self.GJ is not None:
-            object.__setattr__(self, "GJ", require_positive("GJ", _number("GJ", self.GJ)))
-        beta = _number("rayleigh_beta", self.rayleigh_beta)
+            object.__setattr__(self, "GJ", require_positive("GJ", require_number("GJ", self.GJ)))
+        beta = require_number("rayleigh_beta", self.rayleigh_beta)
         object.__setattr__(
             self, "rayleigh_beta", require_positive("rayleigh_beta", beta, allow_zero=True)
         )
@@ -415,14 +408,16 @@ class SeriesElastic:
         if not isinstance(self.joint, str):
             raise InvalidParameter("joint", self.joint, "must be a joint name")
         object.__setattr__(
-            self, "stiffness", require_positive("stiffness", _number("stiffness", self.stiffness))
+            self,
+            "stiffness",
+            require_positive("stiffness", require_number("stiffness", self.stiffness)),
         )
         object.__setattr__(
             self,
             "damping",
-            require_positive("damping", _number("damping", self.damping), allow_zero=True),
+            require_positive("damping", require_number("damping", self.damping), allow_zero=True),
         )
-        value = _number("rotor_inertia", self.rotor_inertia)
+        value = require_number("rotor_inertia", self.rotor_inertia)
         object.__setattr__(self, "rotor_inertia", require_positive("rotor_inertia", value))
 
     @property
@@ -827,10 +822,10 @@ def flexible_arm_urdf(
         tip_mass=tip_mass, damping_ratio=damping_ratio,
     )  # fmt: skip
     segments = _segment_count(segments)
-    i_hub = require_positive("hub_inertia", _number("hub_inertia", hub_inertia))
-    m_hub = require_positive("hub_mass", _number("hub_mass", hub_mass), allow_zero=True)
-    effort = require_positive("hub_effort", _number("hub_effort", hub_effort))
-    velocity = require_positive("hub_velocity", _number("hub_velocity", hub_velocity))
+    i_hub = require_positive("hub_inertia", require_number("hub_inertia", hub_inertia))
+    m_hub = require_positive("hub_mass", require_number("hub_mass", hub_mass), allow_zero=True)
+    effort = require_positive("hub_effort", require_number("hub_effort", hub_effort))
+    velocity = require_positive("hub_velocity", require_number("hub_velocity", hub_velocity))
     bodies, joints, params, _, _ = _beam_parts(beam, segments, "arm", "arm_seg0")
     hub_body = _Body("hub_link", m_hub, np.zeros(3), np.diag([i_hub / 2, i_hub / 2, i_hub]))
     hub = _Joint("hub", "revolute", "base", "hub_link", np.zeros(3), axis=np.array([0, 0, 1.0]))
