@@ -22,12 +22,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
     parser.add_argument("--seed", type=int, default=1, help="initial perturbation seed")
-    parser.add_argument("--viz", action="store_true", help="(not used: figures only)")
+    parser.add_argument("--viz", action="store_true", help="show each run live in meshcat")
     parser.add_argument("--out", default="figures", help="folder for the PNG files")
     parser.add_argument("--only", default=None, help="comma-separated figure names")
     args = parser.parse_args(argv)
     from wbc.visualization import plot_comparison
 
+    viewer = None
+    if args.viz:
+        import wbc
+        from wbc.visualization import Viewer
+
+        viewer = Viewer(wbc.load_robot("icub"))
+        print(f"meshcat viewer: {viewer.url}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     names = args.only.split(",") if args.only else list(FIGURES)
@@ -46,7 +53,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 sim=sim,
                 seed=seed,
             )
-            result = run_balance(spec, keep_series=True)
+            result = run_balance(spec, keep_series=True, viewer=viewer)
             logs[law] = result.series
             status = "diverged" if result.diverged else "bounded"
             print(f"{name} {law}: {status}, max joint error {result.joint_error_max_rad:.4f} rad")

@@ -71,13 +71,20 @@ def main(argv: Sequence[str] | None = None) -> dict[str, float]:
     parser.add_argument("--viz", action="store_true", help="show the robot in meshcat")
     parser.add_argument("--sim", choices=("rigid", "frictional"), default="frictional")
     args = parser.parse_args(argv)
-    if args.viz:
-        print("visualization is not available yet; running headless")
-    robot = wbc.load_robot("icub", geometry=False)
+    robot = wbc.load_robot("icub", geometry=args.viz)
     sim = Simulator(robot, dt=1e-3, contact_model=args.sim)
     sim.reset(seed=args.seed)
     controller = StandingController(robot, robot.q0)
-    log = run(sim, controller, args.duration)
+    callbacks = []
+    if args.viz:
+        from wbc.visualization import Viewer
+
+        viewer = Viewer(robot)
+        print(f"meshcat viewer: {viewer.url}")
+        callbacks.append(
+            lambda s: viewer.display(s.q, s.time, contact_forces=s.contact_wrenches) and None
+        )
+    log = run(sim, controller, args.duration, callbacks=callbacks)
     drift = float(np.linalg.norm(log.com - log.com[0], axis=1).max())
     fz = sum(w[-1, 2] for w in log.wrenches.values())
     weight = robot.mass * float(np.linalg.norm(sim.gravity))

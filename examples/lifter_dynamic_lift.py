@@ -59,14 +59,12 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--duration", type=float, default=1.5, help="lifting time T [s]")
     parser.add_argument("--seed", type=int, default=None, help="unused (the run is deterministic)")
-    parser.add_argument("--viz", action="store_true", help="show the robot (wired by the lead)")
+    parser.add_argument("--viz", action="store_true", help="replay the lift in meshcat")
     parser.add_argument("--plot", metavar="FILE.png", help="save trajectories and ∫τ² bars")
     parser.add_argument("--json", metavar="FILE", help="write the figures as JSON")
     parser.add_argument("--load-mass", type=float, default=20.0, help="load [kg]")
     parser.add_argument("--segments", type=int, default=4, help="acceleration segments")
     args = parser.parse_args(argv)
-    if args.viz:
-        print("visualization is wired by the lead; running headless")
 
     robot = load_lifter(load_mass=args.load_mass)
     task = LiftTask(duration=args.duration)
@@ -91,6 +89,14 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     )
     playback = simulate_playback(robot, result.optimized)
     print(f"simulated playback: final load error {playback.final_load_error * 1e3:.3f} mm")
+    if args.viz:
+        from wbc.visualization import Viewer
+
+        viewer = Viewer(load_lifter(load_mass=args.load_mass, geometry=True))
+        print(f"meshcat viewer: {viewer.url}")
+        for t, q in zip(playback.time, playback.q, strict=True):
+            viewer.display(q, t)
+        viewer.close()
 
     out: dict[str, Any] = {
         "pi_comparison": comp.pi,

@@ -84,12 +84,17 @@ def _cmd_balance(args: argparse.Namespace) -> int:
         from .visualization import plot_balance
 
         series = result.series
+        names = list(robot.contacts)
+        wrenches = series["wrenches"]  # (T, n_declared, 6), every declared contact
         plot_balance(
             {
                 "time": series["time"],
                 "com": series["com"],
                 "com_ref": series["com_ref"],
                 "tau": series["tau"],
+                "joint_error_norm": series["joint_error_norm"],
+                "momentum_error_norm": series["momentum_error_norm"],
+                "contact_forces": {n: wrenches[:, i] for i, n in enumerate(names)},
             },
             args.plot,
         )

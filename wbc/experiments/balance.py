@@ -349,7 +349,16 @@ def run_balance(
     slip = lift = 0.0
     series: dict[str, list[Any]] = {
         k: []
-        for k in ("time", "q", "com", "com_ref", "tau", "joint_error_norm", "momentum_error_norm")
+        for k in (
+            "time",
+            "q",
+            "com",
+            "com_ref",
+            "tau",
+            "joint_error_norm",
+            "momentum_error_norm",
+            "wrenches",
+        )
     }
     diverged_at = None
     k = 0
@@ -392,6 +401,7 @@ def run_balance(
                 series["com_ref"].append(controller.state.com - status.com_error)
                 series["tau"].append(tau.copy())
                 series["joint_error_norm"].append(joint_err[k])
+                series["wrenches"].append(sim.contact_wrenches_array.copy())
                 series["momentum_error_norm"].append(mom_err[k])
             if viewer is not None:
                 viewer.display(
