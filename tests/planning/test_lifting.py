@@ -374,7 +374,7 @@ def _load_example():
 def test_example_smoke(tmp_path: Path, capsys) -> None:
     example = _load_example()
     out_json = tmp_path / "lift.json"
-    argv = ["--duration", "1.0", "--seed", "1", "--viz", "--json", str(out_json)]
+    argv = ["--duration", "1.0", "--seed", "1", "--json", str(out_json)]
     if importlib.util.find_spec("matplotlib") is not None:
         argv += ["--plot", str(tmp_path / "lift.png")]
     out = example.main(argv)
@@ -390,6 +390,6 @@ def test_example_smoke(tmp_path: Path, capsys) -> None:
     assert data["pi_optimized"] < data["pi_comparison"]
     assert data["final_load_error_m"] < 5e-3
     assert out["pi_optimized"] == data["pi_optimized"]
-    assert "wired by the lead" in capsys.readouterr().out
+    assert "PI = max_j w_j" in capsys.readouterr().out
     if "--plot" in argv:
         assert (tmp_path / "lift.png").stat().st_size > 0
