@@ -134,7 +134,7 @@ def _print_summary(result: Any) -> None:
 
 
 def _cmd_stability(args: argparse.Namespace) -> int:
-    from .analysis.linearization import linearize
+    from .analysis.linearization import linearize, linearize_analytic
     from .controllers import momentum_balance
     from .model import load_robot
 
@@ -143,7 +143,7 @@ def _cmd_stability(args: argparse.Namespace) -> int:
     names = list(robot.contacts)
     contacts = tuple(names) if args.contacts == "two-feet" else (names[0],)
     controller = momentum_balance(robot, contacts, law=args.law, gains=args.gains)
-    lin = linearize(controller)
+    lin = linearize_analytic(controller) if args.method == "analytic" else linearize(controller)
     ev = lin.eigenvalues
     print(
         f"{args.robot} {args.contacts} law={args.law} gains={controller.gains.name}: "
@@ -164,6 +164,7 @@ def _cmd_stability(args: argparse.Namespace) -> int:
                 "contacts": args.contacts,
                 "law": args.law,
                 "gains": controller.gains.name,
+                "method": args.method,
                 "elapsed_s": lin.elapsed,
             },
         )
@@ -220,6 +221,9 @@ def build_parser() -> argparse.ArgumentParser:
     stab.add_argument("--contacts", choices=CONTACT_SETS, default="left-foot")
     stab.add_argument("--law", choices=LAWS, default="default")
     stab.add_argument("--gains", default=None, help="preset name or TOML file")
+    stab.add_argument(
+        "--method", choices=("finite-differences", "analytic"), default="finite-differences"
+    )
     stab.add_argument("--json", default=None)
     stab.add_argument("--show", type=int, default=8, help="eigenvalues to print")
     stab.set_defaults(func=_cmd_stability)

@@ -1,6 +1,6 @@
 """Analyses: modal analysis of elastic joints, linearization and stability of closed loops."""
 
-from .linearization import Linearization, RigidClosedLoop, linearize
+from .linearization import Linearization, RigidClosedLoop, linearize, linearize_analytic
 from .modal import Modes, modal_analysis, natural_frequencies
 
 __all__ = [
@@ -8,6 +8,7 @@ __all__ = [
     "Modes",
     "RigidClosedLoop",
     "linearize",
+    "linearize_analytic",
     "modal_analysis",
     "natural_frequencies",
 ]

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -223,3 +223,66 @@ def linearize(controller: BalanceController, eps: float = 1e-6, t: float = 0.0) 
     eig = np.linalg.eigvals(a_mat)
     eig = eig[np.argsort(-eig.real, kind="stable")]
     return Linearization(a_mat, eig, loop.basis, time.perf_counter() - start)
+
+
+def linearize_analytic(controller: BalanceController) -> Linearization:
+    """Linearize the closed loop from the control law's structure (no finite differences).
+
+    The controller cancels the model exactly, so near the equilibrium (q_j^d, 0) with H_d = 0
+    the closed loop obeys two sets of equations, linear to first order:
+
+    * momentum (range of Λ): J_G q̈_j = −K_p J_G q̇_j − K_i J_I (q_j − q_j^d), with J_G the
+      feet-fixed centroidal momentum map and J_I = (J_G^lin, J_G^ω(q_j^d)) the integral map
+      (its angular rows zero in the classical law);
+    * posture (null space of Λ): N_Λ M̄_j q̈_j = N_Λ u₀, u₀ = −K_p q̃ − K_d q̇ (classical) or
+      −K̂_p N_Λ M̄_j q̃ − K̂_d N_Λ M̄_j q̇ (Lemma 2), since N_Λ Λ⁺ = 0 for the inverse in use.
+
+    In minimal coordinates q_j − q_j^d = Z s (Z as in :func:`linearize`), stacking them gives
+    E s̈ = A₁ s + A₂ ṡ with E of full column rank, so A = [[0, I], [E⁺A₁, E⁺A₂]].
+
+    Raises:
+        ConfigError: The robot has elastic joints (their springs are not cancelled by the
+            law, so this structure does not hold) or the law has a moving postural reference.
+    """
+    from ..exceptions import ConfigError
+    from ..tasks.feet_fixed import feet_fixed_momentum_map
+
+    start = time.perf_counter()
+    robot = controller.robot
+    if len(robot.elastic_joints):
+        raise ConfigError("the analytic linearization needs a robot without elastic joints")
+    loop = RigidClosedLoop(controller)
+    ctrl: Any = controller
+    q_d = controller.q_desired
+    state = ctrl.state
+    state.update(q_d, np.zeros(robot.nv))
+    m_bar = state.block_diagonal()[0]
+    lam = np.linalg.solve(state.M, state.J.T)[robot.actuated_v].T
+    if ctrl.law == "default":
+        lam_pinv = m_bar @ lam.T @ np.linalg.inv(lam @ m_bar @ lam.T)
+    else:
+        lam_pinv = lam.T @ np.linalg.inv(lam @ lam.T)
+    null = np.eye(robot.na) - lam_pinv @ lam
+    j_g = feet_fixed_momentum_map(robot, q_d, controller.contacts)
+    task = ctrl.momentum_task
+    j_i = np.vstack(
+        [
+            j_g[:3],
+            task.angular_map if task.angular_integral == "lemma2" else np.zeros((3, robot.nv - 6)),
+        ]
+    )
+    posture = ctrl.posture_task
+    if posture.law == "classical":
+        stiff, damp = posture.kp, posture.kd
+    else:
+        stiff, damp = posture.kp @ null @ m_bar, posture.kd @ null @ m_bar
+    z = loop.basis
+    e_mat = np.vstack([j_g @ z, null @ m_bar @ z])
+    a1 = np.vstack([-task.ki @ j_i @ z, -null @ stiff @ z])
+    a2 = np.vstack([-task.kp @ j_g @ z, -null @ damp @ z])
+    e_pinv = np.linalg.pinv(e_mat, rcond=1e-10)
+    ns = z.shape[1]
+    a_mat = np.block([[np.zeros((ns, ns)), np.eye(ns)], [e_pinv @ a1, e_pinv @ a2]])
+    eig = np.linalg.eigvals(a_mat)
+    eig = eig[np.argsort(-eig.real, kind="stable")]
+    return Linearization(a_mat, eig, z, time.perf_counter() - start)
