@@ -13,7 +13,7 @@ from ..exceptions import ConfigError, FrameNotFound, JointNotFound, ResourceNotF
 from . import elastic as elastic_mod
 from .registry import ContactSpec, robot_spec
 from .robot import ContactSurface, ElasticJoint, Robot
-from .standing import compute_standing_configuration
+from .standing import compute_standing_configuration, preload_elastic_joints
 
 
 def load_robot(
@@ -22,6 +22,7 @@ def load_robot(
     locked_joints: Iterable[str] = (),
     elastic: Sequence[Any] = (),
     geometry: bool = True,
+    preload_springs: bool = False,
 ) -> Robot:
     """Load a robot declared in ``robots/``.
 
@@ -32,6 +33,8 @@ def load_robot(
             ``[wbc.elastic.SeriesElastic("l_ankle_pitch", stiffness=5000.0)]`` or
             ``[wbc.elastic.FlexibleLink("l_upper_arm", beam, segments=4)]``.
         geometry: Load the visual and collision meshes (needed for visualization only).
+        preload_springs: Deflect the elastic joints of the standing configurations so their
+            springs carry the standing load (static equilibrium); default: springs at rest.
 
     Returns:
         The robot, with ``q0`` (both soles flat on z = 0, CoM over the support polygon) and,
@@ -63,6 +66,7 @@ def load_robot(
         swing_foot_lift=spec.swing_foot_lift,
         package_dirs=spec.package_dirs,
         geometry=geometry,
+        preload_springs=preload_springs,
         gain_presets=spec.gains,
         joint_groups=spec.joint_groups,
         contact_legs=spec.contact_legs,
@@ -82,6 +86,7 @@ def build_robot(
     swing_foot_lift: float = 0.03,
     package_dirs: Sequence[str] = (),
     geometry: bool = True,
+    preload_springs: bool = False,
     gain_presets: Mapping[str, Any] | None = None,
     joint_groups: Mapping[str, Sequence[str]] | None = None,
     contact_legs: Mapping[str, str] | None = None,
@@ -101,6 +106,9 @@ def build_robot(
         swing_foot_lift: Height of the lifted foot in the one-foot configuration [m].
         package_dirs: Folders against which ``package://`` URIs resolve.
         geometry: Load visual and collision geometry.
+        preload_springs: Deflect the elastic joints of the standing configurations so that
+            their springs carry the standing load (see
+            :func:`wbc.model.standing.preload_elastic_joints`).
         gain_presets: Gain presets declared for the robot.
         joint_groups: Named groups of joints used by the gain presets.
         contact_legs: The joint group carrying each contact.
@@ -226,6 +234,14 @@ def build_robot(
             q0_left = compute_standing_configuration(
                 model, q0, feet, [0.0, swing_foot_lift], [0], frozen
             )
+        if elastic_joints and preload_springs:  # springs deflected to carry the load
+            springs = [(e.idx_q, e.idx_v, e.stiffness, e.rest) for e in elastic_joints]
+            both = list(range(len(feet)))
+            q0 = preload_elastic_joints(model, q0, springs, feet, [0.0] * len(feet), both, both)
+            if q0_left is not None:
+                q0_left = preload_elastic_joints(
+                    model, q0_left, springs, feet, [0.0, swing_foot_lift], [0], [0]
+                )
     robot = Robot(
         name=name,
         model=model,

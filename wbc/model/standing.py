@@ -96,3 +96,57 @@ def compute_standing_configuration(
         dq[free] = scale * step
         q = pin.integrate(model, q, dq)
     raise ConvergenceError("standing configuration not found", residual, max_iterations)
+
+
+def preload_elastic_joints(
+    model: pin.Model,
+    q: np.ndarray,
+    elastic: Sequence[tuple[int, int, float, float]],
+    feet: Sequence[ContactSurface],
+    heights: Sequence[float],
+    com_support: Sequence[int],
+    stance: Sequence[int],
+    iterations: int = 20,
+    tol: float = 1e-10,
+) -> np.ndarray:
+    """Standing configuration in static equilibrium with deflected elastic joints.
+
+    Alternates two steps until the deflections settle: the gravity load is shared by the
+    ``stance`` feet (minimum-norm wrenches balancing the base rows of g(q)), each elastic joint
+    is deflected so its spring carries its share, q_e = q_rest − (g − Jᵀ f)_e / k, and the
+    standing IK puts the soles back flat with the elastic joints held at those deflections.
+
+    Args:
+        model: Pinocchio model with a free-flyer root.
+        q: Standing configuration with the springs at rest, shape (nq,).
+        elastic: (idx_q, idx_v, stiffness [N·m/rad], rest [rad]) per elastic joint.
+        feet, heights, com_support: As for :func:`compute_standing_configuration`.
+        stance: Indices into ``feet`` of the soles that carry the weight.
+        iterations: Fixed-point iterations allowed.
+        tol: Convergence threshold on the deflection change [rad].
+
+    Raises:
+        ConvergenceError: The deflections did not settle (springs too soft to stand).
+    """
+    data = model.createData()
+    frozen = [e[1] for e in elastic]
+    change = np.inf
+    for _ in range(iterations):
+        g = pin.computeGeneralizedGravity(model, data, q)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        jac = np.vstack(
+            [pin.getFrameJacobian(model, data, feet[i].frame_id, _LWA) for i in stance]
+        )
+        f = np.linalg.lstsq(jac[:, :6].T, g[:6], rcond=None)[0]
+        load = g - jac.T @ f
+        q_new = q.copy()
+        for idx_q, idx_v, k, rest in elastic:
+            q_new[idx_q] = rest - load[idx_v] / k
+        change = float(np.abs(q_new - q)[[e[0] for e in elastic]].max())
+        q = compute_standing_configuration(model, q_new, feet, heights, com_support, frozen)
+        if change < tol:
+            return q
+    raise ConvergenceError(
+        "elastic joints do not settle under the standing load", change, iterations
+    )
