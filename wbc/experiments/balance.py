@@ -29,6 +29,7 @@ from ..exceptions import ChoiceError, InvalidParameter, SimulationDiverged
 from ..model.loading import load_robot
 from ..model.robot import Robot
 from ..references.com_trajectories import Constant, Sinusoid
+from ..simulation.run import progress_bar
 from ..simulation.simulator import Simulator
 
 CONTACT_SETS = ("two-feet", "left-foot")
@@ -362,7 +363,7 @@ def run_balance(
     }
     diverged_at = None
     k = 0
-    bar = _progress(progress, spec.duration)
+    bar = progress_bar(progress, spec.duration, desc="balance")
     start = time.perf_counter()
     try:
         for k in range(n):
@@ -444,15 +445,3 @@ def run_balance(
         spec=asdict(spec),
         series={key: np.array(val) for key, val in series.items()} if keep_series else {},
     )
-
-
-def _progress(enabled: bool | None, duration: float) -> Any:
-    import sys
-
-    if enabled is False or (enabled is None and (duration < 3 or not sys.stdout.isatty())):
-        return None
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        return None
-    return tqdm(total=duration, unit="s", desc="balance", leave=False)

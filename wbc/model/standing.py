@@ -120,7 +120,9 @@ def preload_elastic_joints(
         model: Pinocchio model with a free-flyer root.
         q: Standing configuration with the springs at rest, shape (nq,).
         elastic: (idx_q, idx_v, stiffness [N·m/rad], rest [rad]) per elastic joint.
-        feet, heights, com_support: As for :func:`compute_standing_configuration`.
+        feet: Contact surfaces placed flat (as in :func:`compute_standing_configuration`).
+        heights: Height of each sole above z = 0 [m].
+        com_support: Indices into ``feet`` whose sole centres the CoM is put over.
         stance: Indices into ``feet`` of the soles that carry the weight.
         iterations: Fixed-point iterations allowed.
         tol: Convergence threshold on the deflection change [rad].

@@ -111,7 +111,15 @@ def _empty_log(sim: Simulator, n: int) -> Log:
     )
 
 
-def _progress_bar(enabled: bool | None, duration: float) -> Any:
+def progress_bar(enabled: bool | None, duration: float, desc: str | None = None) -> Any:
+    """A tqdm bar over simulated seconds, or None (disabled, not a terminal, no tqdm).
+
+    Args:
+        enabled: True/False to force; None: only for runs of at least
+            ``PROGRESS_MIN_DURATION`` seconds when stdout is a terminal.
+        duration: Simulated duration [s] (the bar's total).
+        desc: Label shown before the bar.
+    """
     if enabled is None:
         enabled = duration >= PROGRESS_MIN_DURATION and sys.stdout.isatty()
     if not enabled:
@@ -120,7 +128,7 @@ def _progress_bar(enabled: bool | None, duration: float) -> Any:
         from tqdm import tqdm
     except ImportError:  # optional dependency
         return None
-    return tqdm(total=round(duration, 6), unit="s", unit_scale=False, leave=False)
+    return tqdm(total=round(duration, 6), unit="s", unit_scale=False, leave=False, desc=desc)
 
 
 def run(
@@ -161,7 +169,7 @@ def run(
     names = sim.contact_names
     model = sim.robot.model
     data = model.createData()
-    bar = _progress_bar(progress, duration)
+    bar = progress_bar(progress, duration)
     start = wallclock.perf_counter()
     k = 0
     try:
