@@ -70,7 +70,12 @@ def main(argv: Sequence[str] | None = None) -> dict[str, float]:
     parser.add_argument("--seed", type=int, default=None, help="perturb the initial joints")
     parser.add_argument("--viz", action="store_true", help="show the robot in meshcat")
     parser.add_argument("--sim", choices=("rigid", "frictional"), default="frictional")
+    parser.add_argument("--plot", default=None, help="write a PNG of CoM, forces and torques")
     args = parser.parse_args(argv)
+    if args.plot:
+        from wbc.visualization import check_writable
+
+        check_writable(args.plot)
     robot = wbc.load_robot("icub", geometry=args.viz)
     sim = Simulator(robot, dt=1e-3, contact_model=args.sim)
     sim.reset(seed=args.seed)
@@ -91,6 +96,20 @@ def main(argv: Sequence[str] | None = None) -> dict[str, float]:
     print(f"contact model: {args.sim}, {args.duration:g} s simulated")
     print(f"max CoM drift: {drift * 1e3:.3f} mm")
     print(f"normal force sum: {fz:.2f} N (weight {weight:.2f} N)")
+    if args.plot:
+        from wbc.visualization import plot_balance
+
+        plot_balance(
+            {
+                "time": log.time,
+                "com": log.com,
+                "com_ref": np.repeat(log.com[:1], len(log.com), axis=0),
+                "tau": log.tau,
+                "contact_forces": dict(log.wrenches),
+            },
+            args.plot,
+        )
+        print(f"plot written to {args.plot}")
     return {"com_drift": drift, "normal_force": float(fz), "weight": weight}
 
 
