@@ -21,10 +21,11 @@ States are recorded along closed-loop runs (simulator, CoM sinusoid). Compared o
    QP tolerance);
 2. the QP the controller posed (H, g, A, b, C, l, u) against the reference's, to 1e-9;
 3. the torques themselves, τ_ctrl against τ_ref = Φ_ref f_ref + t₀_ref with the reference's
-   exact QP solution: to QP_TOLERANCE relative. The controller's proxsuite stops at
-   eps_abs = 1e-9 on the KKT residuals, and the wrench cost has directions of curvature
-   only 2ε = 2e-5 (the regularization), so its wrenches are certified to ≈ 1e-9 / 2e-5 and
-   its torques to ≈ 1e-8 relative, not 1e-9 (we measured ≤ 1e-10 in practice).
+   exact QP solution, to 1e-9 relative. This one is bounded by the controller's QP tolerance
+   (proxsuite stops at eps_abs = 1e-9 on the KKT residuals, and the cost has curvature only
+   2ε = 2e-5 along some wrench directions): we measured ≤ 1.5e-10 on these runs, but up to
+   5e-8 on a run that drifts towards divergence (large, fast-changing wrenches). Checks 1 and
+   2 (≈ 1e-13 measured) are the ones that do not depend on the solver's tolerance.
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 PINV_DAMPING = 1e-10  # λ² of the damped inverses (module docstring of the controller)
 BASE_DAMPING = 1e-6  # λ of the feet-fixed base velocity map (wbc.tasks.feet_fixed)
 MAP_TOLERANCE = 1e-9  # affine map and QP data, relative
-QP_TOLERANCE = 1e-7  # torques with the QP solved independently, relative
+QP_TOLERANCE = 1e-9  # torques with the QP solved independently, relative
 ONE, TWO = ("l_sole",), ("l_sole", "r_sole")
 
 
@@ -79,7 +80,9 @@ def plain_state(robot, contacts, q, v):
     pin.updateFramePlacements(model, data)
     ids = [robot.frame_id(c) for c in contacts]
     jac = np.vstack([pin.getFrameJacobian(model, data, i, LWA) for i in ids])
-    drift = np.concatenate([pin.getFrameClassicalAcceleration(model, data, i, LWA).vector for i in ids])
+    drift = np.concatenate(
+        [pin.getFrameClassicalAcceleration(model, data, i, LWA).vector for i in ids]
+    )
     positions = [data.oMf[i].translation.copy() for i in ids]
     rotations = [data.oMf[i].rotation.copy() for i in ids]
     com = pin.centerOfMass(model, robot.model.createData(), q)
@@ -156,7 +159,9 @@ class PlainPostureReference:
         if self.t is not None and t > self.t:
             dt = t - self.t
             velocity = pin.difference(model, q_prev, self.q) / dt
-            self.acceleration = (velocity - self.velocity) / dt if self.rates >= 1 else 0 * velocity
+            self.acceleration = (
+                (velocity - self.velocity) / dt if self.rates >= 1 else 0 * velocity
+            )
             self.velocity = velocity
             self.rates += 1
         self.t = t if self.t is None else max(self.t, t)
@@ -208,8 +213,11 @@ class PlainController:
             qa_d, dqa_d = q_d[self.robot.actuated_q], ref.velocity[self.act]
             ddqa_d = ref.acceleration[self.act]
         else:
-            qa_d, dqa_d, ddqa_d = self.q_desired[self.robot.actuated_q], 0 * q[:0], None
-            dqa_d = np.zeros(self.robot.na)
+            qa_d, dqa_d, ddqa_d = (
+                self.q_desired[self.robot.actuated_q],
+                np.zeros(self.robot.na),
+                None,
+            )
         integral = np.r_[m * (st["com"] - x_d), np.zeros(3)]
         if self.law != "classical":
             integral[3:] = self.angular_map @ (q[self.joints_q] - qj_d)
@@ -238,14 +246,17 @@ class PlainController:
             u, s, vt = np.linalg.svd(lam @ chol)
             r = nf - self.passive
             lam_pinv = chol @ vt[:r].T @ np.diag(1 / s[:r]) @ u[:, :r].T
-            u_perp = u[:, r:]
-            # rows only the passive joints could produce: U_⊥ᵀ (J M⁻¹ (h − Jᵀ f) − J̇ν) = 0
+            # wrenches only the passive joints could produce are excluded:
+            # P_⊥ (J M⁻¹ (h − Jᵀ f) − J̇ν) = 0, P_⊥ = I − U_r U_rᵀ (unique, unlike U_⊥)
+            p_perp = np.eye(nf) - u[:, :r] @ u[:, :r].T
             consistency = (
-                u_perp @ u_perp.T @ jac @ m_inv @ jac.T,
-                u_perp @ u_perp.T @ (jac @ m_inv @ bias - st["Jdot_v"]),
+                p_perp @ jac @ m_inv @ jac.T,
+                p_perp @ (jac @ m_inv @ bias - st["Jdot_v"]),
             )
         else:
-            lam_pinv = weight @ lam.T @ np.linalg.inv(lam @ weight @ lam.T + PINV_DAMPING * np.eye(nf))
+            lam_pinv = (
+                weight @ lam.T @ np.linalg.inv(lam @ weight @ lam.T + PINV_DAMPING * np.eye(nf))
+            )
         null = np.eye(na) - lam_pinv @ lam
         q_err = q[robot.actuated_q] - qa_d
         v_err = v[act] - dqa_d
@@ -330,7 +341,7 @@ def closed_loop(robot, contacts, law, steps, every, contact_model="frictional"):
         robot,
         contacts,
         law,
-        com_reference=Sinusoid(amplitude=0.03, frequency=0.5, axis="y", ramp_periods=0.25),
+        com_reference=Sinusoid(amplitude=0.03, frequency=0.4, axis="y", ramp_periods=0.5),
         welded=contact_model == "rigid",
     )
     sim = Simulator(
@@ -348,7 +359,12 @@ def closed_loop(robot, contacts, law, steps, every, contact_model="frictional"):
         keep = i % every == every - 1
         out.append(
             Record(
-                t, q, v, tau, ctrl.status.wrenches.copy(), ctrl.status.qp_status,
+                t,
+                q,
+                v,
+                tau,
+                ctrl.status.wrenches.copy(),
+                ctrl.status.qp_status,
                 None if not keep else {k: getattr(p, k).copy() for k in "HgAbClu"},
             )
         )
@@ -366,7 +382,7 @@ CASES = [
 
 
 def relative(a, b):
-    return np.abs(a - b).max() / max(np.abs(b).max(), 1.0)
+    return np.abs(a - b).max(initial=0.0) / max(np.abs(b).max(initial=0.0), 1.0)
 
 
 @pytest.mark.parametrize(
@@ -375,13 +391,15 @@ def relative(a, b):
     ids=[f"{len(c)}-{law}-{m}" for c, law, m in CASES],
 )
 def test_tick_matches_plain_reference(icub, contacts, law, contact_model):
-    ctrl, records = closed_loop(icub, contacts, law, steps=500, every=10)
+    ctrl, records = closed_loop(icub, contacts, law, 500, 10, contact_model)
     check_against_reference(ctrl, records)
 
 
 def test_tick_matches_plain_reference_with_elastic_ankles(icub_elastic):
     """Passive joints: truncated SVD inverse and the wrench-consistency rows E f = e."""
-    ctrl, records = closed_loop(icub_elastic, TWO, "default", steps=300, every=10, contact_model="rigid")
+    ctrl, records = closed_loop(
+        icub_elastic, TWO, "default", steps=300, every=10, contact_model="rigid"
+    )
     check_against_reference(ctrl, records)
 
 
@@ -408,14 +426,14 @@ def check_against_reference(ctrl, records):
         assert relative(p["u"], ref.qp["u"]) < MAP_TOLERANCE
         assert np.all(p["l"] <= -1e19)
         if ref.qp["E"] is not None:
-            # same affine set of consistency rows: the controller's rows lie in the span of ours
+            # the controller's rows E_c = −U_⊥ᵀ K, e_c = −U_⊥ᵀ k (U_⊥ any orthonormal basis)
+            # against ours P_⊥ K, P_⊥ k: their Gram matrices are basis-free
             e_mat, e_vec = ref.qp["E"]
             a_c, b_c = p["A"][6:], p["b"][6:]
-            basis = np.linalg.svd(e_mat)[0][:, : ctrl.qp.n_consistency]
-            proj = basis @ basis.T
-            assert relative(a_c @ proj.T, a_c) < MAP_TOLERANCE or relative(a_c, a_c @ proj) < 1
-            assert relative(a_c @ np.linalg.pinv(a_c) @ (proj @ e_mat), proj @ e_mat) < 1e-8
-            assert relative(b_c, a_c @ np.linalg.lstsq(e_mat, e_vec, rcond=None)[0]) < 1e-8
+            assert a_c.shape[0] == ctrl.qp.n_consistency
+            assert relative(a_c.T @ a_c, e_mat.T @ e_mat) < MAP_TOLERANCE
+            assert relative(a_c.T @ b_c, e_mat.T @ e_vec) < MAP_TOLERANCE
+            assert relative(b_c @ b_c, e_vec @ e_vec) < MAP_TOLERANCE
         else:
             assert p["A"].shape[0] == 6
         # 3. the torques, with the QP solved independently
