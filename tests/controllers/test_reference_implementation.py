@@ -8,8 +8,10 @@ C++ algebra); this file keeps a slow, readable tick written from the module docs
   data of its own; M̄, h̄, J̄ from Lemma 1's Schur complement;
 * Λ = J M⁻¹ B, its inverse (plain damped Λᵀ (Λ Λᵀ + λ² I)⁻¹ for ``classical`` / ``lemma2``,
   M̄_a-weighted for ``default``, truncated SVD with elastic joints), N_Λ = I − Λ⁺ Λ;
-* the posture τ₀ = c + Ψ f of each law, with the ``default`` law's CoM-consistent postural
-  reference re-implemented (one Gauss–Newton step per tick, finite-difference rates);
+* the posture τ₀ = c + Ψ f of each law; the ``default`` law's CoM-consistent postural
+  reference is re-implemented (one Gauss–Newton step per tick, finite-difference rates) and
+  compared on its own (see POSTURE_Q_TOLERANCE), the tick being computed from the
+  controller's reference;
 * Φ = −Λ⁺ J M⁻¹ Jᵀ + N_Λ Ψ and t₀ = Λ⁺ (J M⁻¹ h − J̇ν) + N_Λ c;
 * the QP solved here: a cold proxsuite solve at tight tolerance gives the active set, then
   the KKT system of the equalities and active rows is solved exactly (numpy).
@@ -48,6 +50,13 @@ PINV_DAMPING = 1e-10  # λ² of the damped inverses (module docstring of the con
 BASE_DAMPING = 1e-6  # λ of the feet-fixed base velocity map (wbc.tasks.feet_fixed)
 MAP_TOLERANCE = 1e-9  # affine map and QP data, relative
 QP_TOLERANCE = 1e-9  # torques with the QP solved independently, relative
+DT = 1e-3  # the simulator's time step [s]
+POSTURE_Q_TOLERANCE = 1e-12
+"""On q^d [rad]. The reference is iterated (one Gauss–Newton step per tick, warm-started), so
+round-off accumulates along the run: two implementations differ by ≈ 3e-14 rad after 500
+ticks. Its rates are finite differences over dt, ν^d to tolerance/dt and ν̇^d to tolerance/dt²
+(≈ 1e-7 rad/s² measured): the second difference turns round-off in q^d into ≈ 1e-9 of the
+torques, so the tick is compared at the controller's own (q^d, ν^d, ν̇^d)."""
 ONE, TWO = ("l_sole",), ("l_sole", "r_sole")
 
 
@@ -191,27 +200,21 @@ class PlainController:
         )
         self.q_desired = ctrl.q_desired
         self.angular_map = feet_fixed_angular_map(robot, self.contacts, self.q_desired)
-        self.posture_ref = (
-            PlainPostureReference(robot, self.q_desired, self.contacts)
-            if self.law == "default"
-            else None
-        )
         self.passive = min(len(robot.elastic_joints), 6 * len(self.contacts))
 
-    def momentum_rate_desired(self, st, t, q):
+    def momentum_rate_desired(self, st, t, q, posture):
         ctrl, m = self.ctrl, self.robot.mass
         x_d, dx_d, ddx_d = ctrl.com_reference.sample(t)
         h_d = np.r_[m * dx_d, np.zeros(3)]
         dh_d = np.r_[m * ddx_d, np.zeros(3)]
         qj_d = self.q_desired[self.joints_q]
-        if self.posture_ref is not None:
-            ref = self.posture_ref
-            q_d = ref.update(t, x_d)
+        if self.law == "default":
+            q_d, dq_d, ddq_d = posture
             qj_d = q_d[self.joints_q]
             ag = pin.computeCentroidalMap(self.robot.model, self.robot.model.createData(), q_d)
-            h_d[3:], dh_d[3:] = ag[3:] @ ref.velocity, ag[3:] @ ref.acceleration
-            qa_d, dqa_d = q_d[self.robot.actuated_q], ref.velocity[self.act]
-            ddqa_d = ref.acceleration[self.act]
+            h_d[3:], dh_d[3:] = ag[3:] @ dq_d, ag[3:] @ ddq_d
+            qa_d, dqa_d = q_d[self.robot.actuated_q], dq_d[self.act]
+            ddqa_d = ddq_d[self.act]
         else:
             qa_d, dqa_d, ddqa_d = (
                 self.q_desired[self.robot.actuated_q],
@@ -225,10 +228,11 @@ class PlainController:
         hdot = dh_d - task.kp @ (st["momentum"] - h_d) - task.ki @ integral
         return hdot, qa_d, dqa_d, ddqa_d
 
-    def tick(self, t, q, v):
+    def tick(self, t, q, v, posture=None):
+        """Φ, t₀ and the QP at (t, q, ν); ``posture``: (q^d, ν^d, ν̇^d) for ``default``."""
         robot, ctrl, act = self.robot, self.ctrl, self.act
         st = plain_state(robot, self.contacts, q, v)
-        hdot, qa_d, dqa_d, ddqa_d = self.momentum_rate_desired(st, t, q)
+        hdot, qa_d, dqa_d, ddqa_d = self.momentum_rate_desired(st, t, q, posture)
         mass, bias, jac = st["M"], st["h"], st["J"]
         m_inv = np.linalg.inv(mass)
         lam = (jac @ m_inv)[:, act]  # Λ = J M⁻¹ B
@@ -333,6 +337,7 @@ class Record:
     f: np.ndarray
     status: str
     problem: object
+    posture: tuple[np.ndarray, np.ndarray, np.ndarray] | None  # the controller's (q^d, ν^d, ν̇^d)
 
 
 def closed_loop(robot, contacts, law, steps, every, contact_model="frictional"):
@@ -356,6 +361,10 @@ def closed_loop(robot, contacts, law, steps, every, contact_model="frictional"):
         t, q, v = sim.time, sim.q.copy(), sim.v.copy()
         tau = ctrl.compute(t, q, v).copy()
         p = ctrl.qp.last_problem
+        ref = ctrl._posture_reference
+        posture = (
+            None if ref is None else (ref.q.copy(), ref.velocity.copy(), ref.acceleration.copy())
+        )
         keep = i % every == every - 1
         out.append(
             Record(
@@ -366,6 +375,7 @@ def closed_loop(robot, contacts, law, steps, every, contact_model="frictional"):
                 ctrl.status.wrenches.copy(),
                 ctrl.status.qp_status,
                 None if not keep else {k: getattr(p, k).copy() for k in "HgAbClu"},
+                posture,
             )
         )
         sim.actuate(tau)
@@ -405,14 +415,25 @@ def test_tick_matches_plain_reference_with_elastic_ankles(icub_elastic):
 
 def check_against_reference(ctrl, records):
     plain = PlainController(ctrl)
+    posture = (
+        PlainPostureReference(ctrl.robot, ctrl.q_desired, ctrl.contacts)
+        if ctrl.law == "default"
+        else None
+    )
     compared = 0
     for rec in records:
+        if posture is not None:
+            # 0. the postural reference, re-run here along the same CoM reference
+            q_d = posture.update(rec.t, ctrl.com_reference.sample(rec.t)[0])
+            q_c, dq_c, ddq_c = rec.posture
+            assert np.abs(pin.difference(ctrl.robot.model, q_d, q_c)).max() < POSTURE_Q_TOLERANCE
+            assert np.abs(dq_c - posture.velocity).max() < POSTURE_Q_TOLERANCE / DT
+            assert np.abs(ddq_c - posture.acceleration).max() < POSTURE_Q_TOLERANCE / DT**2
         if rec.problem is None:
-            if plain.posture_ref is not None:  # the reference posture advances every tick
-                plain.posture_ref.update(rec.t, ctrl.com_reference.sample(rec.t)[0])
             continue
         assert rec.status == "OK"
-        ref = plain.tick(rec.t, rec.q, rec.v)
+        # the tick from the controller's own postural reference (see POSTURE_Q_TOLERANCE)
+        ref = plain.tick(rec.t, rec.q, rec.v, rec.posture)
         phi, t0 = ref.tau_map
         scale = max(np.abs(rec.tau).max(), 1.0)
         # 1. the affine torque map at the controller's wrenches

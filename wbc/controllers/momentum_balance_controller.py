@@ -37,7 +37,7 @@ import pinocchio as pin
 
 from ..constraints.contact_wrench import ContactWrenchConstraint
 from ..exceptions import ChoiceError, ConfigError, InvalidParameter
-from ..model.centroidal import CentroidalState
+from ..model.centroidal import CentroidalState, solve_spd
 from ..model.robot import Robot
 from ..qp.contact_wrench_qp import FAILED, OK, ContactWrenchQP
 from ..references.com_trajectories import ComReference, Constant
@@ -212,6 +212,26 @@ class MomentumBalanceController:
         self._ddqa_d: np.ndarray | None = None
         self._ref_data = robot.model.createData()
         self._last_tau = np.zeros(robot.na)
+        # Per-tick buffers (the tick allocates as little as it can).
+        na, nc6, nv = robot.na, 6 * len(contacts), robot.nv
+        self._nc6 = nc6
+        self._act_q = robot.actuated_q
+        self._act_v = robot.actuated_v
+        self._all_actuated = bool(np.array_equal(self._act_j, np.arange(nv - nb)))
+        self._act_cols = slice(nb, nv) if self._all_actuated else self._act
+        self._jm = np.zeros((nc6, nv))
+        self._jmjh = np.zeros((nc6, nc6 + 1))
+        self._jt_h = np.zeros((nv, nc6 + 1))
+        self._ref_rates = np.zeros((nv, 2))
+        self._lw = np.zeros((nc6, na))
+        self._gram = np.zeros((nc6, nc6))
+        self._gram_diag = np.arange(nc6) * (nc6 + 1)
+        self._null = np.zeros((na, na))
+        self._eye_a = np.eye(na)
+        self._lam_rhs = np.zeros((nc6, nc6 + 1))
+        self._post = np.zeros((na, nc6 + 1))
+        self._post_out = np.zeros((na, nc6 + 1))
+        self._phi_t0 = np.zeros((na, nc6 + 1))
         self.status = ControllerStatus(
             wrenches=np.zeros(6 * len(contacts)), joint_error=np.zeros(robot.na)
         )
@@ -262,58 +282,75 @@ class MomentumBalanceController:
             self._dqa_d = ref.velocity[self._act]
             self._ddqa_d = ref.acceleration[self._act]
             a_g = pin.computeCentroidalMap(self.robot.model, self._ref_data, q_d)
-            angular = (a_g[3:] @ ref.velocity, a_g[3:] @ ref.acceleration)
+            rates = self._ref_rates
+            rates[:, 0] = ref.velocity
+            rates[:, 1] = ref.acceleration
+            angular_rates = a_g[3:] @ rates  # (L_d, L̇_d) = J_G^ω (q̇^d, q̈^d)
+            angular = (angular_rates[:, 0], angular_rates[:, 1])
             hdot_star = self.momentum_task.compute(
                 state, x_d, dx_d, ddx_d, q_d[self._joint_q], angular
             )
         else:
             hdot_star = self.momentum_task.compute(state, x_d, dx_d, ddx_d)
 
-        act, act_j = self._act, self._act_j
-        nc6 = 6 * state.n_contacts
-        sol = np.linalg.solve(state.M, np.column_stack([state.J.T, state.h]))
-        minv_jt, minv_h = sol[:, :nc6], sol[:, nc6]
-        lam = minv_jt[act].T  # Λ = J M⁻¹ B, (6 n_c, na)
-        m_bar, h_bar, j_bar = state.block_diagonal()
+        act_j = self._act_j
+        nc6 = self._nc6
+        # J M⁻¹ (one sparse Cholesky of M, in Pinocchio), then J M⁻¹ [Jᵀ, h]
+        jm = np.matmul(state.J, state.mass_matrix_inverse(), out=self._jm)
+        jt_h = self._jt_h
+        jt_h[:, :nc6] = state.J.T
+        jt_h[:, nc6] = state.h
+        jmjh = np.matmul(jm, jt_h, out=self._jmjh)  # [J M⁻¹ Jᵀ, J M⁻¹ h]
+        lam = jm[:, self._act_cols]  # Λ = J M⁻¹ B, (6 n_c, na)
+        m_bar_j, h_bar_j, j_bar_j = state.block_diagonal()
+        if self._all_actuated:
+            m_bar, h_bar, j_bar = m_bar_j, h_bar_j, j_bar_j
+        else:
+            m_bar = m_bar_j[self._act_grid]
+            h_bar, j_bar = h_bar_j[act_j], j_bar_j[:, act_j]
         consistency = None
         weighted = self.law == "default"
         if self.qp.n_consistency:
             # Passive joints: Λ loses rank. Truncated (weighted) pseudo-inverse, and the QP keeps
             # to the wrenches the actuators can produce: U_⊥ᵀ (J M⁻¹ (h − Jᵀ f) − J̇ν) = 0.
-            chol = np.linalg.cholesky(m_bar[self._act_grid]) if weighted else np.eye(self.robot.na)
+            chol = np.linalg.cholesky(m_bar) if weighted else np.eye(self.robot.na)
             u, sv, vt = np.linalg.svd(lam @ chol, full_matrices=True)
             rank = nc6 - self.qp.n_consistency
             lam_pinv = chol @ (vt[:rank].T / sv[:rank]) @ u[:, :rank].T
             u_perp = u[:, rank:].T
             consistency = (
-                -u_perp @ (state.J @ minv_jt),
-                -u_perp @ (state.J @ minv_h - state.Jdot_v),
+                -u_perp @ jmjh[:, :nc6],
+                -u_perp @ (jmjh[:, nc6] - state.Jdot_v),
             )
-        elif weighted:
-            # Dynamically consistent inverse: weighted by M̄_a, it spends no torque where the
-            # joints are light (arms), which the plain inverse would use as reaction wheels.
-            w = m_bar[self._act_grid]
-            lw = lam @ w
-            gram = lw @ lam.T
-            gram[np.diag_indices(nc6)] += PINV_DAMPING
-            lam_pinv = np.linalg.solve(gram, lw).T
         else:
-            gram = lam @ lam.T
-            gram[np.diag_indices(nc6)] += PINV_DAMPING
-            lam_pinv = np.linalg.solve(gram, lam).T  # Λ⁺ = Λᵀ (Λ Λᵀ + λ² I)⁻¹, (na, 6 n_c)
-        null = np.eye(self.robot.na) - lam_pinv @ lam
+            # weighted (default): the dynamically consistent inverse, weighted by M̄_a, spends
+            # no torque where the joints are light (arms), which the plain inverse would use
+            # as reaction wheels. Λ⁺ = W Λᵀ (Λ W Λᵀ + λ² I)⁻¹, W = M̄_a or I, (na, 6 n_c).
+            lw = np.matmul(lam, m_bar, out=self._lw) if weighted else lam
+            gram = np.matmul(lw, lam.T, out=self._gram)
+            gram.flat[self._gram_diag] += PINV_DAMPING
+            lam_pinv = solve_spd(gram, lw).T
+        null = np.matmul(lam_pinv, lam, out=self._null)
+        np.subtract(self._eye_a, null, out=null)  # N_Λ = I − Λ⁺ Λ
         qa_d, dqa_d = self._qa_d, self._dqa_d
         c0, psi = self.posture_task.compute(
-            q[self.robot.actuated_q] - qa_d,
-            v[act] - dqa_d,
-            h_bar[act_j],
-            j_bar[:, act_j],
-            m_bar[self._act_grid],
+            q[self._act_q] - qa_d,
+            v[self._act_v] - dqa_d,
+            h_bar,
+            j_bar,
+            m_bar,
             null,
             self._ddqa_d,
         )
-        phi = -lam_pinv @ (state.J @ minv_jt) + null @ psi
-        t0 = lam_pinv @ (state.J @ minv_h - state.Jdot_v) + null @ c0
+        # [Φ, t₀] = Λ⁺ [−J M⁻¹ Jᵀ, J M⁻¹ h − J̇ν] + N_Λ [Ψ, c]
+        lam_rhs, post = self._lam_rhs, self._post
+        np.negative(jmjh[:, :nc6], out=lam_rhs[:, :nc6])
+        np.subtract(jmjh[:, nc6], state.Jdot_v, out=lam_rhs[:, nc6])
+        post[:, :nc6] = psi
+        post[:, nc6] = c0
+        phi_t0 = np.matmul(lam_pinv, lam_rhs, out=self._phi_t0)
+        phi_t0 += np.matmul(null, post, out=self._post_out)
+        phi, t0 = phi_t0[:, :nc6], phi_t0[:, nc6]
         t_assembly = time.perf_counter()
         result = self.qp.solve(
             phi,
@@ -336,7 +373,7 @@ class MomentumBalanceController:
         status.momentum_error = self.momentum_task.error.copy()
         t_qp = time.perf_counter()
         tau = phi @ result.f + t0
-        if result.status == FAILED or not np.all(np.isfinite(tau)):
+        if result.status == FAILED or not np.isfinite(tau).all():
             status.qp_status = FAILED
             tau = self._last_tau.copy()
         else:

@@ -27,12 +27,31 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import eigenpy  # Pinocchio's own Eigen bindings (installed with pin): small dense factorizations
 import numpy as np
 import pinocchio as pin
 
 from .robot import ContactSurface, Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_LLT_OK = eigenpy.ComputationInfo.Success
+
+
+def solve_spd(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve a x = b for a symmetric positive definite ``a``, by Eigen's Cholesky (LLᵀ).
+
+    Several times faster than ``np.linalg.solve`` on the small systems of a control tick
+    (numpy's Python-side overhead dominates below ≈ 50×50). Falls back to LU when ``a`` is
+    not numerically positive definite.
+
+    Args:
+        a: Symmetric positive definite matrix, shape (n, n).
+        b: Right-hand side(s), shape (n,) or (n, k).
+    """
+    llt = eigenpy.LLT(a)
+    if llt.info() != _LLT_OK:
+        return np.linalg.solve(a, b)
+    return llt.solve(b)
 
 
 class CentroidalState:
@@ -90,6 +109,14 @@ class CentroidalState:
         self.gravity_wrench[:3] = robot.mass * robot.gravity
         self._zero_a = np.zeros(nv)
         self._block: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._m_inv: np.ndarray | None = None
+        self._frame_ids = [c.frame_id for c in self.contacts]
+        nj = nv - self.nb
+        # Lemma 1 buffers: M_bb⁻¹ [M_bj, h_b] and [M̄_j, h̄_j]
+        self._base_rhs = np.zeros((self.nb, nj + 1))
+        self._bar = np.zeros((nj, nj + 1))
+        self._joint_mh = np.zeros((nj, nj + 1))
+        self._j_bar = np.zeros((6 * nc, nj))
 
     @property
     def n_contacts(self) -> int:
@@ -117,23 +144,31 @@ class CentroidalState:
             self.h -= self.robot.elastic_torque(q, v)
         self.com[:] = data.com[0]
         self.com_velocity[:] = data.vcom[0]
-        self.centroidal_map[:] = data.Ag
-        self.momentum[:] = data.Ag @ v
-        for k, c in enumerate(self.contacts):
-            rows = slice(6 * k, 6 * k + 6)
-            self.J[rows] = pin.getFrameJacobian(model, data, c.frame_id, _LWA)
-            self.Jdot_v[rows] = pin.getFrameClassicalAcceleration(
-                model, data, c.frame_id, _LWA
+        ag = data.Ag
+        self.centroidal_map[:] = ag
+        np.dot(ag, v, out=self.momentum)
+        com = self.com
+        wrench_map = self.wrench_map
+        for k, fid in enumerate(self._frame_ids):
+            r6 = 6 * k
+            self.J[r6 : r6 + 6] = pin.getFrameJacobian(model, data, fid, _LWA)
+            self.Jdot_v[r6 : r6 + 6] = pin.getFrameClassicalAcceleration(
+                model, data, fid, _LWA
             ).vector
-            placement = data.oMf[c.frame_id]
+            placement = data.oMf[fid]
             p = placement.translation
             self.contact_positions[k] = p
             self.contact_rotations[k] = placement.rotation
-            r = p - self.com
-            self.wrench_map[3:, 6 * k : 6 * k + 3] = np.array(
-                [[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]]
-            )
+            rx, ry, rz = p[0] - com[0], p[1] - com[1], p[2] - com[2]
+            # S(p − x_com), written in place (rows 3–5, force columns of contact k)
+            wrench_map[3, r6 + 1] = -rz
+            wrench_map[3, r6 + 2] = ry
+            wrench_map[4, r6] = rz
+            wrench_map[4, r6 + 2] = -rx
+            wrench_map[5, r6] = -ry
+            wrench_map[5, r6 + 1] = rx
         self._block = None
+        self._m_inv = None
 
     # ------------------------------------------------------------------ centroidal
     def momentum_rate(self, f: np.ndarray) -> np.ndarray:
@@ -151,23 +186,40 @@ class CentroidalState:
         Returns:
             M̄_j of shape (nj, nj), h̄_j of shape (nj,), J̄_j of shape (6 n_c, nj), with
             nj = nv − 6 for a floating base (all joints, elastic ones included). For a fixed
-            base they are M, h, J themselves.
+            base they are M, h, J themselves. Like every attribute, the arrays are owned by
+            the state and overwritten by the next update (copy them to keep them).
         """
         if self._block is None:
             nb = self.nb
             if nb == 0:
                 self._block = (self.M, self.h, self.J)
             else:
-                m_bb = self.M[:nb, :nb]
                 m_bj = self.M[:nb, nb:]
+                rhs, bar = self._base_rhs, self._bar
+                rhs[:, :-1] = m_bj
+                rhs[:, -1] = self.h[:nb]
                 # M_bb⁻¹ [M_bj, h_b]: M_bb is the 6×6 locked-robot inertia, always SPD.
-                sol = np.linalg.solve(m_bb, np.column_stack([m_bj, self.h[:nb]]))
-                g, hb = sol[:, :-1], sol[:, -1]
-                m_bar = self.M[nb:, nb:] - m_bj.T @ g
-                h_bar = self.h[nb:] - m_bj.T @ hb
-                j_bar = self.J[:, nb:] - self.J[:, :nb] @ g
-                self._block = (m_bar, h_bar, j_bar)
+                sol = solve_spd(self.M[:nb, :nb], rhs)
+                # [M̄_j, h̄_j] = [M_jj, h_j] − M_jb M_bb⁻¹ [M_bj, h_b]
+                self._joint_mh[:, :-1] = self.M[nb:, nb:]
+                self._joint_mh[:, -1] = self.h[nb:]
+                np.matmul(m_bj.T, sol, out=bar)
+                np.subtract(self._joint_mh, bar, out=bar)
+                np.matmul(self.J[:, :nb], sol[:, :-1], out=self._j_bar)
+                np.subtract(self.J[:, nb:], self._j_bar, out=self._j_bar)
+                self._block = (bar[:, :-1], bar[:, -1], self._j_bar)
         return self._block
+
+    def mass_matrix_inverse(self) -> np.ndarray:
+        """M⁻¹, symmetric, shape (nv, nv) [1/kg, 1/(kg·m²)].
+
+        Pinocchio's sparse (kinematic-tree) Cholesky factorization of M, once per update.
+        The array is owned by the state and valid until the next :meth:`update`.
+        """
+        if self._m_inv is None:
+            pin.cholesky.decompose(self.model, self.data)
+            self._m_inv = pin.cholesky.computeMinv(self.model, self.data)
+        return self._m_inv
 
     def base_transform(self) -> np.ndarray:
         """T = [[I, −M_bb⁻¹ M_bj], [0, I]] of Lemma 1, shape (nv, nv)."""

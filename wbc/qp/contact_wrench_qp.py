@@ -102,6 +102,25 @@ class ContactWrenchQP:
         self._n_wrench_rows = n_wrench_rows
         self._H = np.zeros((self.n, self.n))
         self._g = np.zeros(self.n)
+        self._H_diag = np.arange(self.n) * (self.n + 1)  # flat indices of H's diagonal
+        # Rotated constraint rows of every contact in one batched product, when the contacts
+        # have the same number of rows: W_k = [G_k,f; G_k,τ] Rᵀ of shape (2 r, 3), scattered
+        # into C by precomputed flat indices.
+        self._batched = bool(self.constraints) and len(set(rows)) == 1
+        if self._batched:
+            r = rows[0]
+            self._g_stack = np.stack(
+                [np.vstack([c.G_local[:, :3], c.G_local[:, 3:]]) for c in self.constraints]
+            )
+            self._rot_t = np.zeros((nc, 3, 3))
+            self._c_rows = np.zeros((nc, 2 * r, 3))
+            idx = np.zeros((nc, 2 * r, 3), dtype=np.intp)
+            for k in range(nc):
+                for half in range(2):
+                    row = self._offsets[k] + np.arange(r)[:, None]
+                    col = 6 * k + 3 * half + np.arange(3)[None, :]
+                    idx[k, half * r : (half + 1) * r] = row * self.n + col
+            self._c_index = idx.ravel()
         self.n_consistency = n_consistency
         self.hard = ProxQPSolver(self.n, 6 + n_consistency, n_in, max_iter=max_iter)
         self.soft = ProxQPSolver(self.n, n_consistency, n_in, max_iter=max_iter)
@@ -129,13 +148,19 @@ class ContactWrenchQP:
         eps = self.regularization
         np.matmul(phi.T, phi, out=self._H)
         self._H *= 2.0
-        self._H[np.diag_indices(self.n)] += 2.0 * eps
+        self._H.flat[self._H_diag] += 2.0 * eps
         np.matmul(phi.T, t0, out=self._g)
         self._g *= 2.0
-        for k, c in enumerate(self.constraints):
-            rows = slice(self._offsets[k], self._offsets[k + 1])
-            cols = slice(6 * k, 6 * k + 6)
-            c.world_matrix(rotations[k], out=self._C[rows, cols])
+        if self._batched:
+            # G_local · blkdiag(Rᵀ, Rᵀ) of every contact (ContactWrenchConstraint.world_matrix)
+            np.copyto(self._rot_t, np.swapaxes(rotations, 1, 2))
+            np.matmul(self._g_stack, self._rot_t, out=self._c_rows)
+            self._C.flat[self._c_index] = self._c_rows.ravel()
+        else:
+            for k, c in enumerate(self.constraints):
+                rows = slice(self._offsets[k], self._offsets[k + 1])
+                cols = slice(6 * k, 6 * k + 6)
+                c.world_matrix(rotations[k], out=self._C[rows, cols])
         if self.torque_limits is not None:
             r = self._n_wrench_rows
             self._C[r:] = phi

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,21 +46,24 @@ class Problem:
         proxsuite 0.8 reports SOLVED for a box with l > u: this check runs before it.
         """
         n, n_eq, n_in = self.n, self.A.shape[0], self.C.shape[0]
-        expected = {
-            "H": (n, n),
-            "g": (n,),
-            "A": (n_eq, n),
-            "b": (n_eq,),
-            "C": (n_in, n),
-            "l": (n_in,),
-            "u": (n_in,),
-        }
-        for name, shape in expected.items():
-            if getattr(self, name).shape != shape:
-                raise InvalidParameter(name, getattr(self, name).shape, f"must have shape {shape}")
+        # One tuple comparison on the hot path; the loop only to name the culprit.
+        shapes = (
+            self.H.shape,
+            self.g.shape,
+            self.A.shape,
+            self.b.shape,
+            self.C.shape,
+            self.l.shape,
+            self.u.shape,
+        )
+        expected = ((n, n), (n,), (n_eq, n), (n_eq,), (n_in, n), (n_in,), (n_in,))
+        if shapes != expected:
+            for name, shape, want in zip("HgAbClu", shapes, expected, strict=True):
+                if shape != want:
+                    raise InvalidParameter(name, shape, f"must have shape {want}")
         # One reduction per array: this runs every control tick.
         total = self.H.sum() + self.g.sum() + self.A.sum() + self.b.sum() + self.C.sum()
-        if not np.isfinite(total):
+        if not math.isfinite(total):
             for name in ("H", "g", "A", "b", "C"):
                 if not np.all(np.isfinite(getattr(self, name))):
                     raise InvalidParameter(name, "non-finite entries", "QP data must be finite")
@@ -73,12 +77,14 @@ class Problem:
 
     def equality_residual(self, x: np.ndarray) -> float:
         """Largest |A x − b|."""
-        return float(np.abs(self.A @ x - self.b).max(initial=0.0))
+        r = self.A @ x
+        r -= self.b
+        return float(np.abs(r, out=r).max(initial=0.0))
 
     def inequality_violation(self, x: np.ndarray) -> float:
         """Largest violation of l ≤ C x ≤ u."""
         cx = self.C @ x
-        return float(max(np.max(self.l - cx, initial=0.0), np.max(cx - self.u, initial=0.0)))
+        return max(float((self.l - cx).max(initial=0.0)), float((cx - self.u).max(initial=0.0)))
 
     def objective(self, x: np.ndarray) -> float:
         """½ xᵀ H x + gᵀ x."""

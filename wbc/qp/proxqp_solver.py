@@ -12,6 +12,15 @@ from ..exceptions import InvalidParameter
 from .problem import Problem, Solution
 
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+_STATUS_NAMES: dict[Any, str] = {}
+"""proxsuite status → its name ("PROXQP_SOLVED"), filled as statuses are met."""
+
+
+def _status_name(status: Any) -> str:
+    name = _STATUS_NAMES.get(status)
+    if name is None:
+        name = _STATUS_NAMES[status] = str(status).rsplit(".", 1)[-1]
+    return name
 
 
 class ProxQPSolver:
@@ -81,12 +90,14 @@ class ProxQPSolver:
         elapsed = time.perf_counter() - start
         info = qp.results.info
         x = np.array(qp.results.x)
-        status = str(info.status).rsplit(".", 1)[-1]
-        if not np.all(np.isfinite(x)):
+        raw_status = info.status
+        status = _status_name(raw_status)
+        if not np.isfinite(x).all():
             return Solution(False, "NON_FINITE", x, int(info.iter), elapsed, np.inf)
         residual = max(problem.equality_residual(x), problem.inequality_violation(x))
-        found = info.status == _SOLVED and residual <= self.tolerance
-        if info.status == _SOLVED and not found:
+        solved = raw_status == _SOLVED
+        found = solved and residual <= self.tolerance
+        if solved and not found:
             status = "RESIDUAL_TOO_LARGE"
         if not found:
             self.reset()

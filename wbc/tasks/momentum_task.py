@@ -65,6 +65,9 @@ class MomentumTask:
         self.error = np.zeros(6)
         self.integral = np.zeros(6)
         self.desired_rate = np.zeros(6)
+        self._h_d = np.zeros(6)
+        self._dh_d = np.zeros(6)
+        self._feedback = np.zeros(6)
 
     def compute(
         self,
@@ -88,21 +91,29 @@ class MomentumTask:
                 at the CoM, shapes (3,) [kg·m²/s], (3,) [N·m]; default zero.
         """
         m = self.mass
-        h_d = np.zeros(6)
-        h_d[:3] = m * com_velocity_desired
-        dh_d = np.zeros(6)
-        dh_d[:3] = m * com_acceleration_desired
+        h_d, dh_d = self._h_d, self._dh_d
+        np.multiply(com_velocity_desired, m, out=h_d[:3])
+        np.multiply(com_acceleration_desired, m, out=dh_d[:3])
         if angular_desired is not None:
             h_d[3:], dh_d[3:] = angular_desired
-        self.error[:] = state.momentum - h_d
-        self.integral[:3] = m * (state.com - com_desired)
+        else:
+            h_d[3:] = 0.0
+            dh_d[3:] = 0.0
+        np.subtract(state.momentum, h_d, out=self.error)
+        integral = self.integral
+        np.subtract(state.com, com_desired, out=integral[:3])
+        integral[:3] *= m
         if self.angular_integral == "lemma2":
             ref = self.q_joints_desired if q_joints_desired is None else q_joints_desired
-            self.integral[3:] = self.angular_map @ (state.q[self._joint_q] - ref)
+            np.dot(self.angular_map, state.q[self._joint_q] - ref, out=integral[3:])
         else:
-            self.integral[3:] = 0.0
-        self.desired_rate[:] = dh_d - self.kp @ self.error - self.ki @ self.integral
-        return self.desired_rate
+            integral[3:] = 0.0
+        rate, feedback = self.desired_rate, self._feedback
+        np.dot(self.kp, self.error, out=feedback)
+        np.subtract(dh_d, feedback, out=rate)
+        np.dot(self.ki, integral, out=feedback)
+        rate -= feedback
+        return rate
 
     def __repr__(self) -> str:
         return (

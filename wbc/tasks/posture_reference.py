@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InvalidParameter
+from ..model.centroidal import solve_spd
 from ..model.robot import Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -47,9 +48,16 @@ class ComConsistentPosture:
         self.velocity = np.zeros(robot.nv)
         self.acceleration = np.zeros(robot.nv)
         self._free = np.setdiff1d(np.arange(robot.nv), robot.elastic_v)
+        # all coordinates free (no elastic joint): plain slices instead of fancy indexing
+        self._all_free = len(self._free) == robot.nv
         nc = len(self.contacts)
+        self._frame_ids = [c.frame_id for c in self.contacts]
+        self._feet_rotation_t = [f.rotation.T.copy() for f in self.feet]
         self._jac = np.zeros((6 * nc + 3, robot.nv))
         self._err = np.zeros(6 * nc + 3)
+        self._gram = np.zeros((6 * nc + 3, 6 * nc + 3))
+        self._diag = np.arange(6 * nc + 3) * (6 * nc + 4)  # flat indices of the diagonal
+        self._dq = np.zeros(robot.nv)
         self._t: float | None = None
         self._target: np.ndarray | None = None
         self._residual = np.inf
@@ -57,16 +65,16 @@ class ComConsistentPosture:
 
     def _linearize(self, com_target: np.ndarray) -> None:
         model, data = self.model, self.data
-        pin.computeJointJacobians(model, data, self.q)
-        pin.updateFramePlacements(model, data)
-        com = pin.centerOfMass(model, data, self.q, False)
-        for k, (c, target) in enumerate(zip(self.contacts, self.feet, strict=True)):
-            placement = data.oMf[c.frame_id]
-            self._err[6 * k : 6 * k + 3] = placement.translation - target.translation
-            self._err[6 * k + 3 : 6 * k + 6] = pin.log3(placement.rotation @ target.rotation.T)
-            self._jac[6 * k : 6 * k + 6] = pin.getFrameJacobian(model, data, c.frame_id, _LWA)
-        self._err[-3:] = com - com_target
+        # One forward pass: the CoM Jacobian, the CoM, and every joint Jacobian (data.J).
         self._jac[-3:] = pin.jacobianCenterOfMass(model, data, self.q, False)
+        pin.updateFramePlacements(model, data)
+        err, jac = self._err, self._jac
+        for k, fid in enumerate(self._frame_ids):
+            placement = data.oMf[fid]
+            err[6 * k : 6 * k + 3] = placement.translation - self.feet[k].translation
+            err[6 * k + 3 : 6 * k + 6] = pin.log3(placement.rotation @ self._feet_rotation_t[k])
+            jac[6 * k : 6 * k + 6] = pin.getFrameJacobian(model, data, fid, _LWA)
+        err[-3:] = data.com[0] - com_target
 
     def update(self, t: float, com: np.ndarray) -> np.ndarray:
         """Move the reference to CoM target ``com`` at time t and return q^d, shape (nq,).
@@ -79,22 +87,35 @@ class ComConsistentPosture:
         After the call, :attr:`velocity` and :attr:`acceleration` hold ν^d and ν̇^d,
         shapes (nv,).
         """
-        q_prev = self.q.copy()
+        q_prev = self.q
         free = self._free
         target = np.asarray(com, dtype=float)
-        converged = self._target is not None and np.array_equal(target, self._target)
+        converged = (
+            self._target is not None
+            and target.shape == self._target.shape
+            and bool((target == self._target).all())
+        )
         for _ in range(0 if converged and self._residual < 1e-12 else self.iterations):
             self._linearize(com)
-            jac = self._jac[:, free]
+            jac = self._jac if self._all_free else self._jac[:, free]
             # Pull toward the nominal posture in the null space of the tasks, so that q^d is a
             # function of the CoM target (no drift of the reference over repeated motions).
             # The tasks (feet + CoM) have full row rank away from singular postures:
             # J⁺ = Jᵀ (J Jᵀ)⁻¹, with a tiny damping for safety.
-            pull = pin.difference(self.model, self.q, self.q_nominal)[free]
-            gram = jac @ jac.T
-            gram[np.diag_indices_from(gram)] += 1e-12
-            dq = np.zeros(self.robot.nv)
-            dq[free] = pull + jac.T @ np.linalg.solve(gram, -self._err - jac @ pull)
+            pull = pin.difference(self.model, self.q, self.q_nominal)
+            if not self._all_free:
+                pull = pull[free]
+            gram = np.matmul(jac, jac.T, out=self._gram)
+            gram.flat[self._diag] += 1e-12
+            rhs = jac @ pull
+            np.add(rhs, self._err, out=rhs)
+            np.negative(rhs, out=rhs)
+            step = pull + jac.T @ solve_spd(gram, rhs)
+            dq = self._dq
+            if self._all_free:
+                dq[:] = step
+            else:
+                dq[free] = step
             self.q = pin.integrate(self.model, self.q, dq)
             self._residual = float(np.abs(dq).max())
         self._target = target.copy()
