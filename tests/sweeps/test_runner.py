@@ -20,11 +20,11 @@ from wbc.sweeps import (
 )
 from wbc.sweeps import cli as sweep_cli
 
-# Two identical closed-loop runs in one process agree to round-off only (≈1e-16 relative in
-# the CoM after 100 ticks without noise, up to ≈1e-8 with noise: the floating-point results
-# of the solver stack depend on memory alignment), so float metrics compare with a tolerance
-# and verdicts, counts and text exactly.
-RTOL = 1e-6
+# Two identical closed-loop runs in one process agree to round-off only: the first tick's
+# torques already differ by ≈ 4e-15 (BLAS kernels depend on the alignment of the arrays), and
+# the closed loop amplifies that (up to ≈ 5e-6 relative in the foot-slip metric after 0.3 s with
+# sensor noise). So float metrics compare with a tolerance, verdicts, counts and text exactly.
+RTOL = 1e-4
 
 SPEC = {
     "base": {"duration": 0.2, "amplitude": 0.02, "frequency": 1.0, "seed": 1},

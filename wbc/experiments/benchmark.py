@@ -98,13 +98,14 @@ def run_benchmark(
     floor_times = _time_calls(floor, n)
 
     def sim_steps(kind: str) -> list[float]:
+        """Time ``actuate`` alone, in closed loop (the controller's time is excluded)."""
         s = Simulator(robot, contact_model=kind, q0=controller.q_desired, contacts=feet)
         ctrl = momentum_balance(robot, feet, welded=kind == "rigid")
-        taus = [ctrl.compute(s.time, s.q, s.v)]
         out = []
         for _ in range(n):
+            tau = ctrl.compute(s.time, s.q, s.v)
             start = time.perf_counter()
-            s.actuate(taus[-1])
+            s.actuate(tau)
             out.append(time.perf_counter() - start)
         return out
 

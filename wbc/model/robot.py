@@ -12,7 +12,6 @@ import pinocchio as pin
 from ..exceptions import (
     ContactNotFound,
     FrameNotFound,
-    InvalidParameter,
     InvalidState,
     JointNotFound,
 )
@@ -216,12 +215,12 @@ class Robot:
         q = np.asarray(q, dtype=float).reshape(-1)
         if q.shape != (self.nq,):
             raise InvalidState("q", q.shape, f"must have shape ({self.nq},)")
-        if not np.all(np.isfinite(q)):
+        if not np.isfinite(q).all():
             raise InvalidState("q", q, "must be finite (no NaN or inf)")
         v = np.zeros(self.nv) if v is None else np.asarray(v, dtype=float).reshape(-1)
         if v.shape != (self.nv,):
             raise InvalidState("v", v.shape, f"must have shape ({self.nv},)")
-        if not np.all(np.isfinite(v)):
+        if not np.isfinite(v).all():
             raise InvalidState("v", v, "must be finite (no NaN or inf)")
         return q, v
 
@@ -262,11 +261,3 @@ class Robot:
             f"Robot(name={self.name!r}, nq={self.nq}, nv={self.nv}, na={self.na}, "
             f"contacts={list(self.contacts)}, elastic={len(self.elastic_joints)})"
         )
-
-
-def validate_positive_vector(name: str, values: Any, size: int) -> np.ndarray:
-    """Return ``values`` broadcast to shape (size,) after checking they are finite and > 0."""
-    arr = np.broadcast_to(np.asarray(values, dtype=float), (size,)).copy()
-    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise InvalidParameter(name, values, "must be finite and > 0")
-    return arr
