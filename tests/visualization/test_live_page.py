@@ -1,0 +1,61 @@
+"""The live meshcat page, opened in headless Chromium, shows iCub standing upright.
+
+The frame is pushed once and the stream is idle when the screenshot is taken (screenshotting
+while frames stream can hang). Chromium's virtual-time budget lets the page connect to the
+server and receive the scene before the capture.
+"""
+
+import os
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+import wbc
+from wbc.visualization import Viewer
+from wbc.visualization.protocol import default_camera
+
+
+def _browser():
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        if shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+def test_live_page_shows_the_robot_upright(tmp_path):
+    browser = _browser()
+    if browser is None:
+        pytest.skip("no chromium: run .ci/install-browser (apt-get install chromium)")
+    import matplotlib.image
+
+    robot = wbc.load_robot("icub")
+    with Viewer(robot) as viewer:
+        viewer.display(robot.q0, 0.0, force=True)
+        viewer.set_camera(*default_camera(1.05))
+        viewer.flush()
+        png = tmp_path / "live.png"
+        flags = [
+            "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+            "--disable-component-update", "--no-first-run", "--disable-sync",
+            f"--user-data-dir={tmp_path / 'profile'}", f"--screenshot={png}",
+            "--window-size=800,600", "--virtual-time-budget=10000",
+            "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+        ]  # fmt: skip
+        subprocess.run(
+            [browser, *flags, viewer.url], check=True, timeout=90, capture_output=True,
+            env={**os.environ, "HOME": str(tmp_path)},
+        )  # fmt: skip
+    image = matplotlib.image.imread(png)[..., :3]
+    assert image.std() > 0.01  # the page rendered (background gradient)
+    # The robot is grey on meshcat's blue background; the grid lines are grey too but thin
+    # and horizontal, so only columns with many grey pixels belong to the robot.
+    grey = (np.abs(image[..., 0] - image[..., 2]) < 0.12) & (image.sum(axis=2) > 0.3)
+    grey[:25, 500:] = False  # the "Open Controls" bar
+    cols = np.flatnonzero(grey.sum(axis=0) > 40)
+    assert len(cols) > 20, "the robot is not in the picture"
+    rows = np.flatnonzero(grey[:, cols].sum(axis=1) > 2)
+    height, width = np.ptp(rows), np.ptp(cols)
+    assert height > 150, height
+    assert height > 1.5 * width, (height, width)
