@@ -182,6 +182,21 @@ class SimulationDiverged(WbcError, FloatingPointError):
         )
 
 
+class MissingDependency(WbcError, ImportError):
+    """An optional dependency of ``wbc`` is not installed.
+
+    Attributes:
+        package: The Python package that failed to import (``"meshcat"``, ``"dask"``, ...).
+        extra: The ``wbc`` extra that installs it (``"viz"``, ``"plot"``, ``"sweep"``).
+    """
+
+    def __init__(self, package: str, extra: str, detail: str = "") -> None:
+        self.package = package
+        self.extra = extra
+        message = f'{package} is required for this feature: pip install "wbc[{extra}]"'
+        super().__init__(message + (f" ({detail})" if detail else ""))
+
+
 def _short(value: Any, limit: int = 60) -> str:
     text = repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."

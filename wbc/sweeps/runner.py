@@ -19,7 +19,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import ChoiceError, WbcError
+from ..exceptions import ChoiceError, MissingDependency
 from .spec import SweepSpec, resolve_parameters
 
 #: Columns that depend on the machine and its load, not on the physics.
@@ -43,22 +43,6 @@ METRIC_FIELDS = (
     "duration_s",
     *TIMING_FIELDS,
 )
-
-
-class MissingDependency(WbcError, ImportError):
-    """An optional dependency is not installed.
-
-    Attributes:
-        package: The missing module.
-        extra: The ``wbc`` extra that installs it.
-    """
-
-    def __init__(self, package: str, extra: str) -> None:
-        self.package = package
-        self.extra = extra
-        super().__init__(
-            f"{package} is not installed: pip install 'wbc[{extra}]' (or pip install {package})"
-        )
 
 
 def require_distributed() -> Any:

@@ -5,22 +5,9 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
-from ..exceptions import WbcError
+from ..exceptions import MissingDependency
 
-
-class MissingDependency(WbcError, ImportError):
-    """An optional dependency of ``wbc`` is not installed.
-
-    Attributes:
-        package: The Python package that failed to import (``"meshcat"``, ``"matplotlib"``).
-        extra: The ``wbc`` extra that installs it (``"viz"``, ``"plot"``).
-    """
-
-    def __init__(self, package: str, extra: str, detail: str = "") -> None:
-        self.package = package
-        self.extra = extra
-        message = f'{package} is required for this feature: pip install "wbc[{extra}]"'
-        super().__init__(message + (f" ({detail})" if detail else ""))
+__all__ = ["MissingDependency", "import_optional"]
 
 
 def import_optional(module: str, *, package: str, extra: str) -> ModuleType:
