@@ -21,6 +21,10 @@ def installed(tmp_path_factory):
             "wheel",
             "--no-deps",
             "--no-build-isolation",
+            # the data layout only: compiling the kernels would take minutes here (the
+            # README's install compiles them; tests/test_kernels.py checks they load)
+            "--config-settings=cmake.define.WBC_BUILD_KERNELS=OFF",
+            f"--config-settings=build-dir={tmp / 'build'}",  # not the checkout's build/
             "-q",
             "-w",
             str(tmp / "dist"),
@@ -55,6 +59,9 @@ def test_installed_wheel_loads_every_robot_and_ships_urdf(installed, tmp_path):
     script = textwrap.dedent(
         f"""
         import sys
+        # a developer's editable install hooks imports (a meta-path finder): drop it, so
+        # that the wheel under test is what `import wbc` finds
+        sys.meta_path = [f for f in sys.meta_path if "editable" not in repr(f).lower()]
         sys.path.insert(0, {str(installed)!r})
         import wbc, wbc.resources as res
         assert wbc.__file__.startswith({str(installed)!r}), wbc.__file__

@@ -1,6 +1,6 @@
 """wbc: whole-body control for floating-base and flexible robots, on Pinocchio."""
 
-from . import analysis, controllers, exceptions, references
+from . import analysis, controllers, exceptions, kernels, references
 from .controllers import momentum_balance
 from .exceptions import (
     ConfigError,
@@ -45,6 +45,7 @@ __all__ = [
     "controllers",
     "elastic",
     "exceptions",
+    "kernels",
     "list_robots",
     "load_robot",
     "load_simulation",

@@ -22,6 +22,10 @@ from wbc.qp.contact_wrench_qp import ContactWrenchQP, WrenchSolution
 from wbc.qp.problem import Solution
 from wbc.references import Sinusoid
 
+needs_kernels = pytest.mark.skipif(
+    wbc.kernels.load() is None, reason="the compiled kernels are not installed"
+)
+
 ONE, TWO = ("l_sole",), ("l_sole", "r_sole")
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -118,11 +122,11 @@ def test_soft_ticks_still_apply_the_chosen_wrenches(robot):
     assert ctrl.status.qp_status == "SOFT"
     _, forces, _, _ = rigid_contact_dynamics(robot, ONE, q, v, tau)
     np.testing.assert_allclose(forces, ctrl.status.wrenches, atol=1e-6)
-    np.testing.assert_allclose(
-        ctrl.status.momentum_rate_achieved,
-        ctrl.state.momentum_rate(ctrl.status.wrenches),
-        atol=1e-9,
-    )
+    # the achieved rate is the one of the motion these torques make (Pinocchio's dh_G)
+    acc = rigid_contact_dynamics(robot, ONE, q, v, tau)[0]
+    data = robot.model.createData()
+    pin.computeCentroidalMomentumTimeVariation(robot.model, data, q, v, acc)
+    np.testing.assert_allclose(ctrl.status.momentum_rate_achieved, data.dhg.vector, atol=1e-6)
     assert np.abs(ctrl.status.momentum_rate_achieved - ctrl.status.momentum_rate_desired).max() > 1
 
 
@@ -157,14 +161,25 @@ def failing_solution(n):
     return Solution(False, "MAX_ITER_REACHED", np.full(n, np.nan), 300, 0.0, np.inf)
 
 
-def test_a_failed_qp_returns_the_last_safe_torques(robot, monkeypatch):
-    ctrl = momentum_balance(robot, TWO, "lemma2")
+def make_qp_fail(ctrl, monkeypatch):
+    """Every QP solve fails from now on: the hard one (Python or compiled) and the soft one."""
+    n = ctrl.qp.n
+    if ctrl.backend == "kernel":
+        ctrl._kernel.set_qp_max_iter(1)  # one proxsuite iteration cannot reach 1e-9
+    monkeypatch.setattr(ctrl.qp.hard, "solve", lambda *a, **k: failing_solution(n))
+    monkeypatch.setattr(ctrl.qp.soft, "solve", lambda *a, **k: failing_solution(n))
+
+
+BACKENDS = ["python", pytest.param("kernel", marks=needs_kernels)]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_failed_qp_returns_the_last_safe_torques(robot, monkeypatch, backend):
+    ctrl = momentum_balance(robot, TWO, "lemma2", backend=backend)
     q, v = perturbed_state(robot, TWO, 5)
     safe = ctrl.compute(0.0, q, v).copy()
     safe_wrenches = ctrl.status.wrenches.copy()
-    n = ctrl.qp.n
-    monkeypatch.setattr(ctrl.qp.hard, "solve", lambda *a, **k: failing_solution(n))
-    monkeypatch.setattr(ctrl.qp.soft, "solve", lambda *a, **k: failing_solution(n))
+    make_qp_fail(ctrl, monkeypatch)
     q2, v2 = perturbed_state(robot, TWO, 6)
     tau = ctrl.compute(0.01, q2, v2)
     assert ctrl.status.qp_status == "FAILED"
@@ -174,18 +189,18 @@ def test_a_failed_qp_returns_the_last_safe_torques(robot, monkeypatch):
     np.testing.assert_array_equal(ctrl.compute(0.02, q2, v2), safe)
 
 
-def test_a_failed_first_tick_returns_zero_torques(robot, monkeypatch):
-    ctrl = momentum_balance(robot, ONE, "classical")
-    n = ctrl.qp.n
-    monkeypatch.setattr(ctrl.qp.hard, "solve", lambda *a, **k: failing_solution(n))
-    monkeypatch.setattr(ctrl.qp.soft, "solve", lambda *a, **k: failing_solution(n))
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_failed_first_tick_returns_zero_torques(robot, monkeypatch, backend):
+    ctrl = momentum_balance(robot, ONE, "classical", backend=backend)
+    make_qp_fail(ctrl, monkeypatch)
     tau = ctrl.compute(0.0, *perturbed_state(robot, ONE, 7))
     assert ctrl.status.qp_status == "FAILED"
     np.testing.assert_array_equal(tau, np.zeros(robot.na))
 
 
 def test_non_finite_wrenches_reported_ok_are_not_used(robot, monkeypatch):
-    ctrl = momentum_balance(robot, TWO, "default")
+    # the Python tick's QP is replaced by one that lies (the compiled tick checks the same)
+    ctrl = momentum_balance(robot, TWO, "default", backend="python")
     q, v = perturbed_state(robot, TWO, 8)
     safe = ctrl.compute(0.0, q, v).copy()
     bad = WrenchSolution("OK", np.full(12, np.nan), failing_solution(12))
@@ -197,8 +212,9 @@ def test_non_finite_wrenches_reported_ok_are_not_used(robot, monkeypatch):
 
 
 # ---------------------------------------------------------------- bad inputs
-def test_nan_state_raises(robot):
-    ctrl = momentum_balance(robot, TWO, "classical")
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_nan_state_raises(robot, backend):
+    ctrl = momentum_balance(robot, TWO, "classical", backend=backend)
     q = robot.q0.copy()
     q[10] = np.nan
     with pytest.raises(InvalidState):

@@ -340,7 +340,7 @@ class Record:
     posture: tuple[np.ndarray, np.ndarray, np.ndarray] | None  # the controller's (q^d, ν^d, ν̇^d)
 
 
-def closed_loop(robot, contacts, law, steps, every, contact_model="frictional"):
+def closed_loop(robot, contacts, law, steps, every, contact_model="frictional", backend="auto"):
     """Run the controller in the simulator; record every tick's state, torques and QP."""
     ctrl = momentum_balance(
         robot,
@@ -348,6 +348,7 @@ def closed_loop(robot, contacts, law, steps, every, contact_model="frictional"):
         law,
         com_reference=Sinusoid(amplitude=0.03, frequency=0.4, axis="y", ramp_periods=0.5),
         welded=contact_model == "rigid",
+        backend=backend,
     )
     sim = Simulator(
         robot,
@@ -360,12 +361,9 @@ def closed_loop(robot, contacts, law, steps, every, contact_model="frictional"):
     for i in range(steps):
         t, q, v = sim.time, sim.q.copy(), sim.v.copy()
         tau = ctrl.compute(t, q, v).copy()
-        p = ctrl.qp.last_problem
-        ref = ctrl._posture_reference
-        posture = (
-            None if ref is None else (ref.q.copy(), ref.velocity.copy(), ref.acceleration.copy())
-        )
+        posture = ctrl.posture_reference_state()
         keep = i % every == every - 1
+        p = ctrl.last_problem if keep else None
         out.append(
             Record(
                 t,
@@ -382,12 +380,16 @@ def closed_loop(robot, contacts, law, steps, every, contact_model="frictional"):
     return ctrl, out
 
 
+# The default backend (the compiled tick where it is installed) on every case, and the Python
+# tick on two (tests/controllers/test_momentum_balance_kernel.py compares the two everywhere).
 CASES = [
-    (TWO, "default", "frictional"),
-    (TWO, "classical", "frictional"),
-    (TWO, "lemma2", "frictional"),
-    (ONE, "default", "frictional"),
-    (TWO, "default", "rigid"),
+    (TWO, "default", "frictional", "auto"),
+    (TWO, "classical", "frictional", "auto"),
+    (TWO, "lemma2", "frictional", "auto"),
+    (ONE, "default", "frictional", "auto"),
+    (TWO, "default", "rigid", "auto"),
+    (TWO, "default", "frictional", "python"),
+    (TWO, "lemma2", "rigid", "python"),
 ]
 
 
@@ -396,12 +398,12 @@ def relative(a, b):
 
 
 @pytest.mark.parametrize(
-    ("contacts", "law", "contact_model"),
+    ("contacts", "law", "contact_model", "backend"),
     CASES,
-    ids=[f"{len(c)}-{law}-{m}" for c, law, m in CASES],
+    ids=[f"{len(c)}-{law}-{m}-{b}" for c, law, m, b in CASES],
 )
-def test_tick_matches_plain_reference(icub, contacts, law, contact_model):
-    ctrl, records = closed_loop(icub, contacts, law, 500, 10, contact_model)
+def test_tick_matches_plain_reference(icub, contacts, law, contact_model, backend):
+    ctrl, records = closed_loop(icub, contacts, law, 500, 10, contact_model, backend)
     check_against_reference(ctrl, records)
 
 

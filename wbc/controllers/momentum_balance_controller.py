@@ -31,15 +31,18 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
+from .. import kernels
 from ..constraints.contact_wrench import ContactWrenchConstraint
 from ..exceptions import ChoiceError, ConfigError, InvalidParameter
 from ..model.centroidal import CentroidalState, solve_spd
 from ..model.robot import Robot
 from ..qp.contact_wrench_qp import FAILED, OK, ContactWrenchQP
+from ..qp.problem import Problem
 from ..references.com_trajectories import ComReference, Constant
 from ..tasks.momentum_task import MomentumTask
 from ..tasks.posture_reference import ComConsistentPosture
@@ -47,6 +50,9 @@ from ..tasks.posture_task import PostureTask
 from .gains import BalanceGains, MomentumGains, resolve_gains
 
 LAWS = ("default", "classical", "lemma2")
+_LAW_CODES = {"classical": 0, "lemma2": 1, "default": 2}
+# Result codes of the compiled tick (momentum_balance_kernel.cpp, enum Code).
+_KERNEL_OK, _KERNEL_NOT_FOUND, _KERNEL_BAD_DATA, _KERNEL_NON_FINITE, _KERNEL_BAD_STATE = range(5)
 
 PINV_DAMPING = 1e-10
 """λ² of the damped pseudo-inverse Λ⁺ = Λᵀ (Λ Λᵀ + λ² I)⁻¹ (Λ Λᵀ has entries ≈ 10–10⁴)."""
@@ -66,6 +72,7 @@ class ControllerStatus:
         stage_times: Time of each stage [s]: dynamics (state update), assembly (tasks and
             the affine torque map), QP (build and solve), torque map (τ = Φ f + t₀, checks).
         iterations: QP solver iterations.
+        com: x_com of the state the tick saw, world frame, shape (3,) [m].
         com_error: x_com − x_com^d, world frame, shape (3,) [m].
         joint_error: q_a − q_a^d, shape (na,) [rad].
         momentum_error: H̃ = H − H_d, shape (6,).
@@ -79,6 +86,7 @@ class ControllerStatus:
     tick_time: float = 0.0
     stage_times: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     iterations: int = 0
+    com: np.ndarray = field(default_factory=lambda: np.zeros(3))
     com_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
     joint_error: np.ndarray = field(default_factory=lambda: np.zeros(0))
     momentum_error: np.ndarray = field(default_factory=lambda: np.zeros(6))
@@ -123,6 +131,7 @@ class MomentumBalanceController:
         torque_limits: bool = False,
         posture_damping_ratio: float | None = None,
         welded: bool = False,
+        backend: str = "auto",
     ) -> None:
         if law not in LAWS:
             raise ChoiceError("law", law, LAWS)
@@ -212,6 +221,7 @@ class MomentumBalanceController:
         self._ddqa_d: np.ndarray | None = None
         self._ref_data = robot.model.createData()
         self._last_tau = np.zeros(robot.na)
+        self._kernel_ticks = 0
         # Per-tick buffers (the tick allocates as little as it can).
         na, nc6, nv = robot.na, 6 * len(contacts), robot.nv
         self._nc6 = nc6
@@ -235,6 +245,56 @@ class MomentumBalanceController:
         self.status = ControllerStatus(
             wrenches=np.zeros(6 * len(contacts)), joint_error=np.zeros(robot.na)
         )
+        self._kernel = self._make_kernel(backend, ki, posture_kd, wrench_constraints)
+        self.backend = "python" if self._kernel is None else "kernel"
+
+    def _make_kernel(
+        self,
+        backend: str,
+        ki: np.ndarray,
+        posture_kd: np.ndarray,
+        constraints: Sequence[ContactWrenchConstraint],
+    ) -> Any:
+        """The compiled tick for this configuration, or None (see ``backend``)."""
+        robot = self.robot
+        supported = not robot.elastic_joints and self._all_actuated and robot.nq == robot.na + 7
+        module = kernels.resolve(
+            backend,
+            supported,
+            "MomentumBalanceController",
+            "robots with elastic or unactuated joints (the Python tick handles them)",
+        )
+        if module is None:
+            return None
+        frame_ids = np.array([self.robot.contact(c).frame_id for c in self.contacts], np.int32)
+        kernel = module.MomentumBalanceKernel(
+            robot.model, frame_ids, _LAW_CODES[self.law], self.welded
+        )
+        kernel.set_momentum_gains(np.asarray(self.momentum_task.kp, float), np.asarray(ki, float))
+        kernel.set_posture_gains(self.posture_task.kp, np.asarray(posture_kd, float))
+        kernel.set_desired(self.q_desired, np.ascontiguousarray(self.momentum_task.angular_map))
+        qp, solver = self.qp, self.qp.hard
+        kernel.set_qp(
+            [] if self.welded else [np.array(c.G_local, float) for c in constraints],
+            [] if self.welded else [np.array(c.upper, float) for c in constraints],
+            np.zeros(0) if qp.torque_limits is None else qp.torque_limits,
+            qp.regularization,
+            solver.max_iter,
+            solver.eps_abs,
+            solver.tolerance,
+        )
+        self._kernel_out = np.zeros(kernel.output_size())
+        na, n = robot.na, self._nc6
+        sizes = [("tau", na), ("f", n), ("hdot_star", 6), ("hdot", 6), ("h_error", 6)]
+        sizes += [("com", 3), ("com_error", 3), ("joint_error", na), ("qa_d", na), ("dqa_d", na)]
+        sizes += [("solve_time", 0), ("iterations", 0), ("residual", 0), ("stages", 4)]
+        views: dict[str, slice | int] = {}
+        i = 0
+        for name, size in sizes:
+            views[name] = slice(i, i + size) if size else i
+            i += max(size, 1)
+        self._kv = views
+        return kernel
 
     @staticmethod
     def _n_passive(robot: Robot, surfaces: Sequence[object]) -> int:
@@ -256,7 +316,35 @@ class MomentumBalanceController:
 
     def posture_reference(self) -> tuple[np.ndarray, np.ndarray]:
         """(q_a^d, q̇_a^d) of the last tick over the actuated joints, shapes (na,)."""
+        if self._kernel is not None:
+            out, kv = self._kernel_out, self._kv
+            return out[kv["qa_d"]].copy(), out[kv["dqa_d"]].copy()
         return self._qa_d.copy(), self._dqa_d.copy()
+
+    def posture_reference_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The ``default`` law's full postural reference (q^d, ν^d, ν̇^d) after the last tick.
+
+        Shapes (nq,), (nv,), (nv,) (copies); None for the laws with a constant reference.
+        """
+        if self._kernel is not None:
+            state = self._kernel.posture_reference()
+            if state is None:
+                return None
+            q_d, v_d, a_d = state
+            return np.array(q_d), np.array(v_d), np.array(a_d)
+        ref = self._posture_reference
+        if ref is None:
+            return None
+        return ref.q.copy(), ref.velocity.copy(), ref.acceleration.copy()
+
+    @property
+    def last_problem(self) -> Problem | None:
+        """The hard contact-wrench QP of the last tick (None before the first tick)."""
+        if self._kernel is None:
+            return self.qp.last_problem
+        if not self._kernel_ticks:
+            return None
+        return Problem(*(np.array(x) for x in self._kernel.problem()))
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Torques τ for the actuated joints at time t, shape (na,) [N·m].
@@ -269,6 +357,8 @@ class MomentumBalanceController:
         Raises:
             InvalidState: q or v of the wrong size or non-finite.
         """
+        if self._kernel is not None:
+            return self._compute_kernel(t, q, v)
         start = time.perf_counter()
         q, v = self.robot.check_state(q, v)
         state = self.state
@@ -368,6 +458,7 @@ class MomentumBalanceController:
         status.solve_time = result.solution.solve_time
         status.iterations = result.solution.iterations
         status.momentum_rate_desired = hdot_star.copy()
+        status.com = state.com.copy()
         status.com_error = state.com - x_d
         status.joint_error = q[self.robot.actuated_q] - qa_d
         status.momentum_error = self.momentum_task.error.copy()
@@ -391,10 +482,78 @@ class MomentumBalanceController:
         self.status = status
         return tau
 
+    def _compute_kernel(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """:meth:`compute` by the compiled tick (same results; see :mod:`wbc.kernels`)."""
+        start = time.perf_counter()
+        x_d, dx_d, ddx_d = self.com_reference.sample(t)
+        kernel, out = self._kernel, self._kernel_out
+        try:
+            # sizes and finiteness of q, v are checked by the kernel (code BAD_STATE)
+            code = kernel.compute(t, q, v, x_d, dx_d, ddx_d, out)
+        except (TypeError, ValueError):  # not float vectors of the right size: convert
+            q, v = self.robot.check_state(q, v)  # raises InvalidState, naming what is wrong
+            code = kernel.compute(t, q, v, x_d, dx_d, ddx_d, out)
+        if code == _KERNEL_BAD_STATE:
+            self.robot.check_state(q, v)  # raises InvalidState, naming what is wrong
+            raise InvalidParameter("com_reference", t, "the CoM reference is not finite here")
+        self._kernel_ticks += 1
+        # One copy of the kernel's output per tick; the status fields are views into it.
+        snap = out.copy()
+        kv = self._kv
+        status = ControllerStatus(
+            qp_status=OK,
+            momentum_rate_desired=snap[kv["hdot_star"]],
+            momentum_rate_achieved=snap[kv["hdot"]],
+            wrenches=snap[kv["f"]],
+            solve_time=float(snap[kv["solve_time"]]),
+            iterations=int(snap[kv["iterations"]]),
+            com=snap[kv["com"]],
+            com_error=snap[kv["com_error"]],
+            joint_error=snap[kv["joint_error"]],
+            momentum_error=snap[kv["h_error"]],
+        )
+        if code == _KERNEL_OK:
+            tau = snap[kv["tau"]]
+            self._last_tau = tau
+        else:
+            status.wrenches = self.status.wrenches
+            status.momentum_rate_achieved = self.status.momentum_rate_achieved
+            tau = self._kernel_fallback(code, status)
+        end = time.perf_counter()
+        status.tick_time = end - start
+        d, a, qp, _ = snap[kv["stages"]].tolist()
+        status.stage_times = (d, a, qp, end - start - d - a - qp)
+        self.status = status
+        return tau
+
+    def _kernel_fallback(self, code: int, status: ControllerStatus) -> np.ndarray:
+        """The compiled tick did not certify the hard QP: soft problem here, or FAILED."""
+        problem = self.last_problem
+        if problem is None:  # pragma: no cover - compute() ran, so there is a problem
+            raise RuntimeError("no QP after a compiled tick")
+        if code == _KERNEL_BAD_DATA:
+            problem.check()  # raises InvalidParameter naming the bad data, as in Python
+        status.qp_status = FAILED
+        if code == _KERNEL_NOT_FOUND:
+            result = self.qp.solve_soft(problem)
+            phi, t0 = (np.array(x) for x in self._kernel.torque_map())
+            tau = phi @ result.f + t0
+            status.solve_time += result.solution.solve_time
+            status.iterations += result.solution.iterations
+            if result.status != FAILED and np.isfinite(tau).all():
+                status.qp_status = result.status
+                status.wrenches = result.f.copy()
+                status.momentum_rate_achieved = problem.A[:6] @ result.f + (
+                    self.state.gravity_wrench
+                )
+                self._last_tau = tau
+                return tau.copy()
+        return self._last_tau.copy()
+
     def __repr__(self) -> str:
         return (
             f"MomentumBalanceController(robot={self.robot.name!r}, contacts={self.contacts}, "
-            f"law={self.law!r}, gains={self.gains.name!r})"
+            f"law={self.law!r}, gains={self.gains.name!r}, backend={self.backend!r})"
         )
 
 

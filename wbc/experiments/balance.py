@@ -379,10 +379,10 @@ def run_balance(
             if measured_true:
                 com_err[k] = np.linalg.norm(status.com_error)
                 joint_err[k] = np.linalg.norm(status.joint_error)
-                com_z[k] = controller.state.com[2]
+                com_z[k] = status.com[2]
             else:  # the errors of the true state, with the true model
                 com = pin.centerOfMass(model, data, q)
-                com_ref = controller.state.com - status.com_error - com_offset
+                com_ref = status.com - status.com_error - com_offset
                 com_err[k] = np.linalg.norm(com - com_ref)
                 q_err = status.joint_error + (q[actuated_q] - q_meas[actuated_q])
                 joint_err[k] = np.linalg.norm(q_err)
@@ -398,8 +398,8 @@ def run_balance(
             if keep_series:
                 series["time"].append(t)
                 series["q"].append(q.copy())
-                series["com"].append(controller.state.com.copy())
-                series["com_ref"].append(controller.state.com - status.com_error)
+                series["com"].append(status.com.copy())
+                series["com_ref"].append(status.com - status.com_error)
                 series["tau"].append(tau.copy())
                 series["joint_error_norm"].append(joint_err[k])
                 series["wrenches"].append(sim.contact_wrenches_array.copy())
@@ -408,7 +408,7 @@ def run_balance(
                 viewer.display(
                     q,
                     t,
-                    com_ref=controller.state.com - status.com_error,
+                    com_ref=status.com - status.com_error,
                     contact_forces=sim.contact_wrenches,
                 )
             if bar is not None and k % 100 == 99:

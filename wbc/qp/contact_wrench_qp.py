@@ -189,7 +189,16 @@ class ContactWrenchQP:
         sol = self.hard.solve(prob)
         if sol.found:
             return WrenchSolution(OK, sol.x, sol)
+        return self.solve_soft(prob)
+
+    def solve_soft(self, prob: Problem) -> WrenchSolution:
+        """The soft problem of a hard ``prob`` that was not solved: status SOFT or FAILED.
+
+        The momentum rows (the first six equalities, X f = Ḣ* − (m g, 0)) move into the
+        cost with weight w; the other equalities and the inequalities stay hard.
+        """
         w = self.soft_weight
+        wrench_map, rhs = prob.A[:6], prob.b[:6]
         soft = Problem(
             prob.H + 2.0 * w * wrench_map.T @ wrench_map,
             prob.g - 2.0 * w * wrench_map.T @ rhs,

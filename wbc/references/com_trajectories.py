@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -42,11 +43,22 @@ class ComReference:
             t: Time [s].
             origin: Used when the reference has no ``origin`` of its own, shape (3,) [m].
         """
-        base = np.asarray(self.origin if self.origin is not None else origin, dtype=float)
-        if base.shape != (3,):
-            raise InvalidParameter("origin", origin, "a CoM reference needs a 3-D origin")
+        if self.origin is not None:
+            base = self._origin_array
+        else:
+            base = np.asarray(origin, dtype=float)
+            if base.shape != (3,):
+                raise InvalidParameter("origin", origin, "a CoM reference needs a 3-D origin")
         x, dx, ddx = self.offset(t)
         return base + x, dx, ddx
+
+    @cached_property
+    def _origin_array(self) -> np.ndarray:
+        """``origin`` as an array, shape (3,) (computed once: sample() runs every tick)."""
+        base = np.asarray(self.origin, dtype=float)
+        if base.shape != (3,):
+            raise InvalidParameter("origin", self.origin, "a CoM reference needs a 3-D origin")
+        return base
 
     def with_origin(self, origin: np.ndarray) -> ComReference:
         """A copy anchored at ``origin`` (world frame [m]) unless it has one already."""
@@ -103,18 +115,19 @@ class Sinusoid(ComReference):
 
     def offset(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Offset along the axis and its derivatives."""
-        w = 2 * math.pi * self.frequency
-        s, ds, dds = self.amplitude * math.sin(w * t), 0.0, 0.0
-        ds = self.amplitude * w * math.cos(w * t)
-        dds = -self.amplitude * w * w * math.sin(w * t)
-        t_ramp = self.ramp_periods * self.period
+        a, w = self.amplitude, 2.0 * math.pi * self.frequency
+        sin, cos = math.sin(w * t), math.cos(w * t)
+        s, ds, dds = a * sin, a * w * cos, -a * w * w * sin
+        t_ramp = self.ramp_periods / self.frequency
         if t_ramp > 0 and t < t_ramp:
             r, dr, ddr = _smoothstep(max(t, 0.0) / t_ramp)
             dr, ddr = dr / t_ramp, ddr / t_ramp**2
             s, ds, dds = r * s, dr * s + r * ds, ddr * s + 2 * dr * ds + r * dds
-        out = [np.zeros(3), np.zeros(3), np.zeros(3)]
-        i = _axis_index(self.axis)
-        out[0][i], out[1][i], out[2][i] = s, ds, dds
+        out = np.zeros((3, 3))
+        i = _AXES[self.axis]
+        out[0, i] = s
+        out[1, i] = ds
+        out[2, i] = dds
         return out[0], out[1], out[2]
 
 

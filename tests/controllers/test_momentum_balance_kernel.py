@@ -1,0 +1,145 @@
+"""The compiled tick (wbc/controllers/momentum_balance_kernel.cpp) against the Python tick.
+
+Both controllers see the same states, in lockstep along a closed-loop run driven by the Python
+one, so their internal states (warm starts, the default law's postural reference and its
+finite-difference rates) evolve from the same inputs. Compared at every tick: the QP status,
+the QP each posed (to round-off), the torques (to the QP tolerance: both solve with proxsuite
+at eps_abs = 1e-9, from their own warm starts), and the status fields.
+"""
+
+import numpy as np
+import pytest
+
+import wbc
+from wbc.controllers import momentum_balance
+from wbc.exceptions import ChoiceError, ConfigError
+from wbc.model.elastic import SeriesElastic
+from wbc.references import Sinusoid
+from wbc.simulation.simulator import Simulator
+
+pytestmark = pytest.mark.skipif(
+    wbc.kernels.load() is None, reason="the compiled kernels are not installed"
+)
+
+ONE, TWO = ("l_sole",), ("l_sole", "r_sole")
+DATA_TOLERANCE = 1e-9  # QP data, relative to the largest entry
+TORQUE_TOLERANCE = 1e-7  # torques, relative to max |τ| (QP tolerance-limited)
+
+
+@pytest.fixture(scope="module")
+def icub():
+    return wbc.load_robot("icub", geometry=False)
+
+
+def relative(a, b):
+    return np.abs(a - b).max(initial=0.0) / max(np.abs(b).max(initial=0.0), 1.0)
+
+
+CASES = [
+    (TWO, "default", "frictional", {}),
+    (TWO, "classical", "frictional", {}),
+    (TWO, "lemma2", "rigid", {}),
+    (ONE, "default", "rigid", {}),
+    (ONE, "classical", "frictional", {}),
+    (TWO, "default", "frictional", {"torque_limits": True, "facets": 6, "cop_margin": 0.01}),
+]
+
+
+@pytest.mark.parametrize(
+    ("contacts", "law", "contact_model", "options"),
+    CASES,
+    ids=[f"{len(c)}-{law}-{m}{'-opts' if o else ''}" for c, law, m, o in CASES],
+)
+def test_compiled_tick_matches_the_python_tick(icub, contacts, law, contact_model, options):
+    welded = contact_model == "rigid"
+    # (one foot carries only a small CoM motion: its CoP would leave the sole)
+    amplitude = 0.03 if len(contacts) == 2 else 0.01
+    reference = Sinusoid(amplitude=amplitude, frequency=0.5, axis="y", ramp_periods=0.25)
+    # the default law's data carry ν̇^d, a second difference of q^d: its round-off (below)
+    data_tolerance = DATA_TOLERANCE * (10 if law == "default" else 1)
+    make = lambda backend: momentum_balance(  # noqa: E731
+        icub, contacts, law, com_reference=reference, welded=welded, backend=backend, **options
+    )
+    fast, plain = make("kernel"), make("python")
+    assert (fast.backend, plain.backend) == ("kernel", "python")
+    sim = Simulator(
+        icub, contact_model=contact_model, q0=plain.q_desired, contacts=contacts,
+        clip_torques=not welded,
+    )  # fmt: skip
+    for i in range(300):
+        t, q, v = sim.time, sim.q, sim.v
+        tau_fast = fast.compute(t, q, v)
+        tau_plain = plain.compute(t, q, v)
+        a, b = fast.status, plain.status
+        assert a.qp_status == b.qp_status == "OK", i
+        scale = max(np.abs(tau_plain).max(), 1.0)
+        assert np.abs(tau_fast - tau_plain).max() / scale < TORQUE_TOLERANCE, i
+        wrench_scale = max(1.0, np.abs(b.wrenches).max())
+        np.testing.assert_allclose(a.wrenches, b.wrenches, atol=1e-6 * wrench_scale)
+        for name in ("com", "com_error", "joint_error", "momentum_error"):
+            np.testing.assert_allclose(getattr(a, name), getattr(b, name), atol=1e-9, err_msg=name)
+        # Ḣ* holds L̇_d = J_G^ω ν̇^d, a second finite difference of the postural reference:
+        # round-off in q^d (1e-15 rad) shows there as ≈ 1e-9 (see test_reference_implementation)
+        np.testing.assert_allclose(a.momentum_rate_desired, b.momentum_rate_desired, atol=1e-6)
+        np.testing.assert_allclose(a.momentum_rate_achieved, b.momentum_rate_achieved, atol=1e-5)
+        if i % 50 == 49:
+            pa, pb = fast.last_problem, plain.last_problem
+            for key in "HgAbClu":
+                assert relative(getattr(pa, key), getattr(pb, key)) < data_tolerance, (i, key)
+            for x, y in zip(fast.posture_reference(), plain.posture_reference(), strict=True):
+                np.testing.assert_allclose(x, y, atol=1e-9)
+        assert len(a.stage_times) == 4 and a.tick_time >= sum(a.stage_times[:3])
+        sim.actuate(tau_plain)
+    state_fast, state_plain = fast.posture_reference_state(), plain.posture_reference_state()
+    assert (state_fast is None) == (state_plain is None) == (law != "default")
+    if state_fast is not None:
+        for x, y in zip(state_fast, state_plain, strict=True):
+            np.testing.assert_allclose(x, y, atol=1e-7)
+
+
+def test_soft_fallback_is_the_same_in_both(icub):
+    """A fast base motion on one foot is infeasible: both go SOFT with the same wrenches."""
+    rng = np.random.default_rng(1)
+    q = icub.q0_left_foot.copy()
+    v = 0.2 * rng.standard_normal(icub.nv)
+    fast = momentum_balance(icub, ONE, "lemma2", backend="kernel")
+    plain = momentum_balance(icub, ONE, "lemma2", backend="python")
+    tau_fast, tau_plain = fast.compute(0.0, q, v), plain.compute(0.0, q, v)
+    assert fast.status.qp_status == plain.status.qp_status == "SOFT"
+    np.testing.assert_allclose(fast.status.wrenches, plain.status.wrenches, atol=1e-6)
+    np.testing.assert_allclose(tau_fast, tau_plain, atol=1e-6 * np.abs(tau_plain).max())
+    np.testing.assert_allclose(
+        fast.status.momentum_rate_achieved, plain.status.momentum_rate_achieved, atol=1e-6
+    )
+    # and the next, feasible tick is OK again from a fresh warm start
+    q0 = icub.q0_left_foot
+    fast.compute(0.001, q0, np.zeros(icub.nv))
+    plain.compute(0.001, q0, np.zeros(icub.nv))
+    assert fast.status.qp_status == plain.status.qp_status == "OK"
+
+
+def test_backend_choice(icub):
+    assert momentum_balance(icub, TWO).backend == "kernel"
+    assert momentum_balance(icub, TWO, backend="python").backend == "python"
+    assert "backend='kernel'" in repr(momentum_balance(icub, TWO))
+    with pytest.raises(ChoiceError):
+        momentum_balance(icub, TWO, backend="gpu")
+    names = icub.actuated_joints
+    elastic = wbc.load_robot(
+        "icub",
+        elastic=[SeriesElastic(j, stiffness=5000.0) for j in names if "ankle_pitch" in j],
+        geometry=False,
+    )
+    # elastic joints: the Python tick (auto), a clear error when the kernel is demanded
+    assert momentum_balance(elastic, TWO).backend == "python"
+    with pytest.raises(ConfigError, match="elastic"):
+        momentum_balance(elastic, TWO, backend="kernel")
+
+
+def test_state_given_as_lists_is_converted(icub):
+    ctrl = momentum_balance(icub, TWO, "classical", backend="kernel")
+    tau = ctrl.compute(0.0, icub.q0.tolist(), [0.0] * icub.nv)
+    expected = momentum_balance(icub, TWO, "classical", backend="python").compute(
+        0.0, icub.q0, np.zeros(icub.nv)
+    )
+    np.testing.assert_allclose(tau, expected, atol=1e-7 * np.abs(expected).max())

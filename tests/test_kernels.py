@@ -1,0 +1,37 @@
+"""The compiled kernels (wbc.kernels): present wherever wbc was installed with pip."""
+
+import os
+
+import pytest
+
+import wbc
+from wbc.exceptions import ChoiceError, ConfigError
+
+
+@pytest.mark.skipif(
+    os.environ.get("WBC_KERNELS", "1") == "0", reason="kernels disabled by WBC_KERNELS=0"
+)
+def test_the_kernels_are_installed_and_load():
+    """`pip install .` (the README's commands, CI) compiles them: a missing module fails here
+    instead of every kernel test skipping silently."""
+    assert wbc.kernels.load() is not None, wbc.kernels.unavailable_reason()
+    assert wbc.kernels.unavailable_reason() == ""
+    assert "MomentumBalanceKernel" in dir(wbc.kernels.load())
+
+
+def test_resolve_backends(monkeypatch):
+    with pytest.raises(ChoiceError):
+        wbc.kernels.resolve("gpu", True, "thing")
+    assert wbc.kernels.resolve("python", True, "thing") is None
+    # a configuration the kernel does not support: Python under "auto", an error if demanded
+    assert wbc.kernels.resolve("auto", False, "thing") is None
+    if wbc.kernels.load() is not None:
+        with pytest.raises(ConfigError, match="does not support the moon"):
+            wbc.kernels.resolve("kernel", False, "thing", "the moon")
+    # without the module (as with WBC_KERNELS=0): "auto" falls back, "kernel" explains
+    monkeypatch.setattr(wbc.kernels, "_module", None)
+    monkeypatch.setattr(wbc.kernels, "_loaded", True)
+    monkeypatch.setattr(wbc.kernels, "_reason", "disabled by WBC_KERNELS=0")
+    assert wbc.kernels.resolve("auto", True, "thing") is None
+    with pytest.raises(ConfigError, match="WBC_KERNELS=0"):
+        wbc.kernels.resolve("kernel", True, "thing")

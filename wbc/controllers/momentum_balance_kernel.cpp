@@ -1,0 +1,785 @@
+// The momentum-balancing tick of wbc.controllers.MomentumBalanceController, compiled.
+//
+// The formulas, notation and order of operations are those of the Python tick
+// (momentum_balance_controller.py, tasks/, qp/contact_wrench_qp.py), which stays the
+// reference implementation; tests/controllers/test_momentum_balance_kernel.py compares the two.
+// What changes is the cost: one call per tick, no allocation, Pinocchio's algorithms on their
+// own Data, M^-1 never formed (Pinocchio's sparse Cholesky solves M Y = [J^T, h]), and the
+// contact-wrench QP solved by proxsuite's dense solver, warm-started, inside the call.
+//
+// Scope: a floating base whose joints are all actuated (no elastic joint); the Python tick
+// handles the rest. The hard QP is solved and checked here; when it is not found (infeasible,
+// iteration cap, residual, non-finite), compute() says so and the Python side solves the soft
+// problem from the data exposed by problem() / torque_map().
+
+#include <pinocchio/algorithm/center-of-mass.hpp>
+#include <pinocchio/algorithm/centroidal.hpp>
+#include <pinocchio/algorithm/cholesky.hpp>
+#include <pinocchio/algorithm/compute-all-terms.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/spatial.hpp>
+
+#include <proxsuite/proxqp/dense/dense.hpp>
+
+#include <boost/python.hpp>
+#include <eigenpy/eigenpy.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+#include <vector>
+
+namespace bp = boost::python;
+
+namespace wbc
+{
+  using Model = pinocchio::Model;
+  using Data = pinocchio::Data;
+  using Eigen::MatrixXd;
+  using Eigen::VectorXd;
+  using Eigen::VectorXi;
+  using Clock = std::chrono::steady_clock;
+
+  constexpr double kPinvDamping = 1e-10; // PINV_DAMPING of the controller module
+  constexpr double kInfinity = 1e20;     // wbc.qp.problem.INFINITY
+  constexpr pinocchio::ReferenceFrame kLWA = pinocchio::LOCAL_WORLD_ALIGNED;
+
+  enum Law
+  {
+    kClassical = 0,
+    kLemma2 = 1,
+    kDefault = 2
+  };
+
+  // Result codes of compute().
+  enum Code
+  {
+    kOk = 0,        // hard QP found, torques finite
+    kNotFound = 1,  // hard QP not found: the caller solves the soft problem
+    kBadData = 2,   // non-finite QP data or l > u: the caller raises (Problem.check)
+    kNonFinite = 3, // the QP was found but tau = Phi f + t0 is not finite
+    kBadState = 4,  // q, v or the CoM reference not finite: nothing computed, the caller raises
+  };
+
+  inline double seconds(Clock::time_point a, Clock::time_point b)
+  {
+    return std::chrono::duration<double>(b - a).count();
+  }
+
+  /// q^d(t) nearest the nominal posture whose CoM is the target, feet fixed
+  /// (wbc.tasks.posture_reference.ComConsistentPosture, all coordinates free).
+  struct PostureReference
+  {
+    const Model * model;
+    Data data;
+    VectorXd q, q_nominal, velocity, acceleration, q_prev, q_next, vel, dq, pull, err, rhs, y;
+    MatrixXd jac, gram;
+    Eigen::Matrix<double, 6, Eigen::Dynamic> frame_jac;
+    std::vector<int> frame_ids;
+    std::vector<pinocchio::SE3> feet;
+    Eigen::LLT<MatrixXd> llt;
+    Eigen::Vector3d target;
+    bool has_target = false, has_t = false;
+    double t = 0.0, residual = std::numeric_limits<double>::infinity();
+    int iterations = 1, calls = 0;
+
+    PostureReference(const Model & m, const VectorXd & q0, const std::vector<int> & ids, int iters)
+    : model(&m)
+    , data(m)
+    , frame_ids(ids)
+    , iterations(iters)
+    {
+      const int nv = m.nv, rows = 6 * static_cast<int>(ids.size()) + 3;
+      q = q0;
+      q_nominal = q0;
+      q_prev = q0;
+      q_next = q0;
+      vel.setZero(nv);
+      velocity.setZero(nv);
+      acceleration.setZero(nv);
+      dq.setZero(nv);
+      pull.setZero(nv);
+      err.setZero(rows);
+      rhs.setZero(rows);
+      y.setZero(rows);
+      jac.setZero(rows, nv);
+      gram.setZero(rows, rows);
+      frame_jac.setZero(6, nv);
+      llt = Eigen::LLT<MatrixXd>(rows);
+      pinocchio::framesForwardKinematics(m, data, q0);
+      for (int fid : ids)
+        feet.push_back(data.oMf[fid]);
+    }
+
+    void linearize(const Eigen::Vector3d & com_target)
+    {
+      const Model & m = *model;
+      const int rows = static_cast<int>(err.size());
+      jac.bottomRows<3>() = pinocchio::jacobianCenterOfMass(m, data, q, false);
+      pinocchio::updateFramePlacements(m, data);
+      for (size_t k = 0; k < frame_ids.size(); ++k)
+      {
+        const int r6 = 6 * static_cast<int>(k);
+        const pinocchio::SE3 & placement = data.oMf[frame_ids[k]];
+        err.segment<3>(r6) = placement.translation() - feet[k].translation();
+        err.segment<3>(r6 + 3) =
+          pinocchio::log3(Eigen::Matrix3d(placement.rotation() * feet[k].rotation().transpose()));
+        frame_jac.setZero();
+        pinocchio::getFrameJacobian(m, data, frame_ids[k], kLWA, frame_jac);
+        jac.middleRows<6>(r6) = frame_jac;
+      }
+      err.segment<3>(rows - 3) = data.com[0] - com_target;
+    }
+
+    const VectorXd & update(double time, const Eigen::Vector3d & com)
+    {
+      const Model & m = *model;
+      q_prev = q;
+      const bool converged = has_target && (com.array() == target.array()).all();
+      const int steps = (converged && residual < 1e-12) ? 0 : iterations;
+      for (int i = 0; i < steps; ++i)
+      {
+        linearize(com);
+        pinocchio::difference(m, q, q_nominal, pull);
+        gram.noalias() = jac * jac.transpose();
+        gram.diagonal().array() += 1e-12;
+        rhs.noalias() = jac * pull;
+        rhs += err;
+        rhs = -rhs;
+        llt.compute(gram);
+        if (llt.info() == Eigen::Success)
+          y = llt.solve(rhs);
+        else
+          y = gram.partialPivLu().solve(rhs);
+        dq = pull;
+        dq.noalias() += jac.transpose() * y;
+        pinocchio::integrate(m, q, dq, q_next);
+        q.swap(q_next);
+        residual = dq.cwiseAbs().maxCoeff();
+      }
+      target = com;
+      has_target = true;
+      if (has_t && time > t)
+      {
+        const double dt = time - t;
+        pinocchio::difference(m, q_prev, q, vel);
+        vel /= dt;
+        if (calls >= 1)
+          acceleration = (vel - velocity) / dt;
+        else
+          acceleration.setZero();
+        velocity = vel;
+        ++calls;
+      }
+      t = has_t ? std::max(t, time) : time;
+      has_t = true;
+      return q;
+    }
+  };
+
+  class MomentumBalanceKernel
+  {
+  public:
+    /// Args: model (floating base, every joint actuated); contact frame ids; law (0
+    /// classical, 1 lemma2, 2 default); welded (no wrench inequality rows).
+    MomentumBalanceKernel(const Model & model, const VectorXi & frame_ids, int law, bool welded)
+    : model_(model)
+    , data_(model)
+    , ref_data_(model)
+    , law_(law)
+    , welded_(welded)
+    {
+      if (law < 0 || law > 2)
+        throw std::invalid_argument("law must be 0 (classical), 1 (lemma2) or 2 (default)");
+      if (model.njoints < 2 || model.joints[1].nv() != 6)
+        throw std::invalid_argument("the kernel needs a free-flyer base");
+      for (int i = 0; i < frame_ids.size(); ++i)
+      {
+        if (frame_ids[i] < 0 || frame_ids[i] >= static_cast<int>(model.nframes))
+          throw std::invalid_argument("contact frame id out of range");
+        frame_ids_.push_back(frame_ids[i]);
+      }
+      nc_ = static_cast<int>(frame_ids_.size());
+      if (nc_ < 1 || nc_ > 2)
+        throw std::invalid_argument("one or two contacts");
+      nv_ = model.nv;
+      nq_ = model.nq;
+      na_ = nv_ - 6;
+      if (nq_ != na_ + 7)
+        throw std::invalid_argument("the kernel needs one configuration coordinate per joint");
+      n_ = 6 * nc_;
+      mass_ = pinocchio::computeTotalMass(model);
+      gravity_wrench_.setZero();
+      gravity_wrench_.head<3>() = mass_ * model.gravity.linear();
+
+      zero_.setZero(nv_);
+      J_.setZero(n_, nv_);
+      frame_jac_.setZero(6, nv_);
+      Jdot_v_.setZero(n_);
+      rotations_.resize(nc_);
+      wrench_map_.setZero(6, n_);
+      for (int k = 0; k < nc_; ++k)
+        wrench_map_.block<6, 6>(0, 6 * k).setIdentity();
+      M_.setZero(nv_, nv_);
+      h_.setZero(nv_);
+      momentum_.setZero();
+      y_.setZero(nv_, n_ + 1);
+      jmjh_.setZero(n_, n_ + 1);
+      lam_.setZero(n_, na_);
+      base_rhs_.setZero(6, na_ + 1);
+      bar_.setZero(na_, na_ + 1);
+      m_bar_.setZero(na_, na_);
+      h_bar_.setZero(na_);
+      j_bar_.setZero(n_, na_);
+      lw_.setZero(n_, na_);
+      gram_.setZero(n_, n_);
+      lam_pinv_.setZero(na_, n_);
+      lam_rhs_.setZero(n_, n_ + 1);
+      post_.setZero(na_, n_ + 1);
+      phi_t0_.setZero(na_, n_ + 1);
+      qe_.setZero(na_);
+      ve_.setZero(na_);
+      feedback_.setZero(na_);
+      wq_.setZero(na_);
+      wv_.setZero(na_);
+      wa_.setZero(na_);
+      tmp_n_.setZero(n_);
+      qa_d_.setZero(na_);
+      dqa_d_.setZero(na_);
+      ddqa_d_.setZero(na_);
+      joints_q_.setZero(na_);
+      qj_desired_.setZero(na_);
+      angular_map_.setZero(3, na_);
+      kp_.setZero();
+      ki_.setZero();
+      posture_kp_.setZero(na_, na_);
+      posture_kd_.setZero(na_, na_);
+      rates_.setZero(nv_, 2);
+      last_tau_.setZero(na_);
+      H_.setZero(n_, n_);
+      g_.setZero(n_);
+      b_.setZero(6);
+      f_.setZero(n_);
+      tau_.setZero(na_);
+    }
+
+    // ------------------------------------------------------------ configuration
+    void set_momentum_gains(const MatrixXd & kp, const MatrixXd & ki)
+    {
+      check_shape(kp, 6, 6, "kp");
+      check_shape(ki, 6, 6, "ki");
+      kp_ = kp;
+      ki_ = ki;
+    }
+
+    void set_posture_gains(const MatrixXd & kp, const MatrixXd & kd)
+    {
+      check_shape(kp, na_, na_, "posture kp");
+      check_shape(kd, na_, na_, "posture kd");
+      posture_kp_ = kp;
+      posture_kd_ = kd;
+    }
+
+    /// q^d (nq), and J_G^omega at q^d with the feet fixed (3 x na).
+    void set_desired(const VectorXd & q_desired, const MatrixXd & angular_map)
+    {
+      if (q_desired.size() != nq_)
+        throw std::invalid_argument("q_desired must have size nq");
+      check_shape(angular_map, 3, na_, "angular map");
+      q_desired_ = q_desired;
+      qj_desired_ = q_desired.tail(na_);
+      qa_d_ = qj_desired_;
+      angular_map_ = angular_map;
+      if (law_ == kDefault)
+        reference_ = std::make_unique<PostureReference>(model_, q_desired, frame_ids_, 1);
+    }
+
+    /// Per contact: G_local (r x 6) and its upper bounds (r); the optional torque limits (na
+    /// or empty); the QP settings of ContactWrenchQP / ProxQPSolver.
+    void set_qp(
+      const bp::list & g_local,
+      const bp::list & upper,
+      const VectorXd & torque_limits,
+      double regularization,
+      int max_iter,
+      double eps_abs,
+      double tolerance)
+    {
+      const int count = static_cast<int>(bp::len(g_local));
+      g_local_.clear();
+      upper_.clear();
+      if (!welded_ && count != nc_)
+        throw std::invalid_argument("give one constraint matrix per contact");
+      int rows = 0;
+      for (int k = 0; k < count && !welded_; ++k)
+      {
+        MatrixXd g = bp::extract<MatrixXd>(g_local[k]);
+        VectorXd u = bp::extract<VectorXd>(upper[k]);
+        if (g.cols() != 6 || u.size() != g.rows())
+          throw std::invalid_argument("G_local must be (r, 6) with r upper bounds");
+        g_local_.push_back(g);
+        upper_.push_back(u);
+        rows += static_cast<int>(g.rows());
+      }
+      n_wrench_rows_ = rows;
+      limits_ = torque_limits.size() > 0;
+      if (limits_ && torque_limits.size() != na_)
+        throw std::invalid_argument("torque limits must have size na");
+      torque_limits_ = torque_limits;
+      n_in_ = rows + (limits_ ? na_ : 0);
+      regularization_ = regularization;
+      max_iter_ = max_iter;
+      eps_abs_ = eps_abs;
+      tolerance_ = tolerance;
+      C_.setZero(n_in_, n_);
+      cx_.setZero(n_in_);
+      l_.setConstant(n_in_, -kInfinity);
+      u_.setZero(n_in_);
+      int offset = 0;
+      for (size_t k = 0; k < upper_.size(); ++k)
+      {
+        u_.segment(offset, upper_[k].size()) = upper_[k];
+        offset += static_cast<int>(upper_[k].size());
+      }
+      reset_qp();
+    }
+
+    void reset_qp()
+    {
+      qp_ = std::make_unique<proxsuite::proxqp::dense::QP<double>>(n_, 6, n_in_);
+      qp_->settings.eps_abs = eps_abs_;
+      qp_->settings.eps_rel = 0.0;
+      qp_->settings.max_iter = max_iter_;
+      qp_->settings.verbose = false;
+      qp_->settings.compute_timings = false;
+      qp_initialized_ = false;
+    }
+
+    // ------------------------------------------------------------ the tick
+    /// One tick at (t, q, v) with the CoM reference (x_d, dx_d, ddx_d); writes `out`:
+    /// [tau (na), f (6 nc), hdot* (6), hdot achieved (6), H~ (6), com (3), com error (3),
+    ///  joint error (na), q_a^d (na), dq_a^d (na), solve time, iterations, residual,
+    ///  stage times (4)]. Returns a Code.
+    int compute(
+      double t,
+      const VectorXd & q,
+      const VectorXd & v,
+      const Eigen::Vector3d & x_d,
+      const Eigen::Vector3d & dx_d,
+      const Eigen::Vector3d & ddx_d,
+      Eigen::Ref<VectorXd> out)
+    {
+      if (q.size() != nq_ || v.size() != nv_ || out.size() != output_size())
+        throw std::invalid_argument("wrong q, v or output size");
+      if (!qp_)
+        throw std::runtime_error("set_qp() was not called");
+      if (!q.allFinite() || !v.allFinite() || !x_d.allFinite() || !dx_d.allFinite()
+          || !ddx_d.allFinite())
+        return kBadState;
+      const auto start = Clock::now();
+      x_d_ = x_d;
+      update_state(q, v);
+      const auto t_dynamics = Clock::now();
+
+      // ---- momentum task (and the default law's postural reference)
+      Eigen::Matrix<double, 6, 1> h_d, dh_d, integral;
+      h_d.head<3>() = mass_ * dx_d;
+      dh_d.head<3>() = mass_ * ddx_d;
+      h_d.tail<3>().setZero();
+      dh_d.tail<3>().setZero();
+      if (reference_)
+      {
+        const VectorXd & q_d = reference_->update(t, x_d);
+        qa_d_ = q_d.tail(na_);
+        dqa_d_ = reference_->velocity.tail(na_);
+        ddqa_d_ = reference_->acceleration.tail(na_);
+        const auto & ag = pinocchio::computeCentroidalMap(model_, ref_data_, q_d);
+        rates_.col(0) = reference_->velocity;
+        rates_.col(1) = reference_->acceleration;
+        Eigen::Matrix<double, 3, 2> angular = ag.bottomRows<3>() * rates_;
+        h_d.tail<3>() = angular.col(0);
+        dh_d.tail<3>() = angular.col(1);
+      }
+      error_ = momentum_ - h_d;
+      integral.head<3>() = mass_ * (com_ - x_d);
+      if (law_ == kClassical)
+        integral.tail<3>().setZero();
+      else
+        integral.tail<3>().noalias() = angular_map_ * (q.tail(na_) - qa_d_);
+      hdot_star_ = dh_d - kp_ * error_ - ki_ * integral;
+
+      // ---- J M^-1 [J^T, h] by Pinocchio's sparse Cholesky: Y = M^-1 [J^T, h]
+      pinocchio::cholesky::decompose(model_, data_);
+      y_.leftCols(n_) = J_.transpose();
+      y_.col(n_) = h_;
+      pinocchio::cholesky::solve(model_, data_, y_);
+      jmjh_.noalias() = J_ * y_;
+      lam_ = y_.block(6, 0, na_, n_).transpose(); // Lambda = J M^-1 B, (6 nc, na)
+
+      // ---- Lemma 1: M_bar, h_bar, J_bar
+      base_rhs_.leftCols(na_) = M_.topRightCorner(6, na_);
+      base_rhs_.col(na_) = h_.head<6>();
+      llt6_.compute(M_.topLeftCorner<6, 6>());
+      base_rhs_ = llt6_.solve(base_rhs_);
+      bar_.leftCols(na_) = M_.bottomRightCorner(na_, na_);
+      bar_.col(na_) = h_.tail(na_);
+      bar_.noalias() -= M_.topRightCorner(6, na_).transpose() * base_rhs_;
+      m_bar_ = bar_.leftCols(na_);
+      h_bar_ = bar_.col(na_);
+      j_bar_ = J_.rightCols(na_);
+      j_bar_.noalias() -= J_.leftCols<6>() * base_rhs_.leftCols(na_);
+
+      // ---- Lambda^+ (M_bar-weighted for the default law), N_Lambda
+      if (law_ == kDefault)
+        lw_.noalias() = lam_ * m_bar_;
+      else
+        lw_ = lam_;
+      gram_.noalias() = lw_ * lam_.transpose();
+      gram_.diagonal().array() += kPinvDamping;
+      llt_gram_.compute(gram_);
+      if (llt_gram_.info() == Eigen::Success)
+        lam_pinv_ = llt_gram_.solve(lw_).transpose();
+      else
+        lam_pinv_ = gram_.partialPivLu().solve(lw_).transpose();
+      // N_Lambda = I - Lambda^+ Lambda is applied, never formed: N x = x - Lambda^+ (Lambda x).
+
+      // ---- postural task tau0 = c + Psi f
+      qe_ = q.tail(na_) - qa_d_;
+      ve_ = v.tail(na_) - dqa_d_;
+      if (law_ == kClassical)
+      {
+        feedback_.noalias() = posture_kp_ * qe_;
+        feedback_.noalias() += posture_kd_ * ve_;
+      }
+      else
+      {
+        // K_p N M_bar qe + K_d N M_bar ve - N M_bar ddq^d
+        wq_.noalias() = m_bar_ * qe_;
+        wv_.noalias() = m_bar_ * ve_;
+        if (reference_)
+          wa_.noalias() = m_bar_ * ddqa_d_;
+        project(wq_);
+        project(wv_);
+        feedback_.noalias() = posture_kp_ * wq_;
+        feedback_.noalias() += posture_kd_ * wv_;
+        if (reference_)
+        {
+          project(wa_);
+          feedback_ -= wa_;
+        }
+      }
+      // [Phi, t0] = Lambda^+ [-J M^-1 J^T, J M^-1 h - Jdot v] + N [Psi, c]
+      //           = Lambda^+ ([-J M^-1 J^T, J M^-1 h - Jdot v] - Lambda [Psi, c]) + [Psi, c]
+      post_.leftCols(n_) = -j_bar_.transpose();
+      post_.col(n_) = h_bar_ - feedback_;
+      lam_rhs_.leftCols(n_) = -jmjh_.leftCols(n_);
+      lam_rhs_.col(n_) = jmjh_.col(n_) - Jdot_v_;
+      lam_rhs_.noalias() -= lam_ * post_;
+      phi_t0_ = post_;
+      phi_t0_.noalias() += lam_pinv_ * lam_rhs_;
+      const auto t_assembly = Clock::now();
+
+      // ---- the contact-wrench QP
+      auto phi = phi_t0_.leftCols(n_);
+      auto t0 = phi_t0_.col(n_);
+      H_.noalias() = 2.0 * phi.transpose() * phi;
+      H_.diagonal().array() += 2.0 * regularization_;
+      g_.noalias() = 2.0 * phi.transpose() * t0;
+      int offset = 0;
+      for (size_t k = 0; k < g_local_.size(); ++k)
+      {
+        const MatrixXd & g = g_local_[k];
+        const int r = static_cast<int>(g.rows());
+        const Eigen::Matrix3d rt = rotations_[k].transpose();
+        C_.block(offset, 6 * k, r, 3).noalias() = g.leftCols<3>() * rt;
+        C_.block(offset, 6 * k + 3, r, 3).noalias() = g.rightCols<3>() * rt;
+        offset += r;
+      }
+      if (limits_)
+      {
+        C_.bottomRows(na_) = phi;
+        l_.tail(na_) = -torque_limits_ - t0;
+        u_.tail(na_) = torque_limits_ - t0;
+      }
+      b_ = hdot_star_ - gravity_wrench_;
+      if (!problem_is_valid())
+      {
+        write(out, start, t_dynamics, t_assembly, Clock::now(), 0.0, 0, 0.0);
+        return kBadData;
+      }
+      const auto qp_start = Clock::now();
+      if (!qp_initialized_)
+      {
+        qp_->settings.initial_guess = proxsuite::proxqp::InitialGuessStatus::NO_INITIAL_GUESS;
+        qp_->init(H_, g_, wrench_map_, b_, C_, l_, u_);
+        qp_initialized_ = true;
+        qp_->solve();
+        qp_->settings.initial_guess =
+          proxsuite::proxqp::InitialGuessStatus::WARM_START_WITH_PREVIOUS_RESULT;
+      }
+      else
+      {
+        qp_->update(H_, g_, wrench_map_, b_, C_, l_, u_);
+        qp_->solve();
+      }
+      const double solve_time = seconds(qp_start, Clock::now());
+      const int iterations = static_cast<int>(qp_->results.info.iter);
+      f_ = qp_->results.x;
+      double residual = std::numeric_limits<double>::infinity();
+      bool found = f_.allFinite();
+      if (found)
+      {
+        residual = (wrench_map_ * f_ - b_).cwiseAbs().maxCoeff();
+        if (n_in_ > 0)
+        {
+          cx_.noalias() = C_ * f_;
+          residual = std::max(residual, std::max(0.0, (l_ - cx_).maxCoeff()));
+          residual = std::max(residual, std::max(0.0, (cx_ - u_).maxCoeff()));
+        }
+        found = qp_->results.info.status == proxsuite::proxqp::QPSolverOutput::PROXQP_SOLVED
+                && residual <= tolerance_;
+      }
+      const auto t_qp = Clock::now();
+      int code = kOk;
+      if (!found)
+      {
+        status_name_ = f_.allFinite() ? solver_status_name() : "NON_FINITE";
+        reset_qp();
+        code = kNotFound;
+      }
+      else
+      {
+        tau_ = t0;
+        tau_.noalias() += phi * f_;
+        if (!tau_.allFinite())
+          code = kNonFinite;
+        else
+          last_tau_ = tau_;
+      }
+      write(out, start, t_dynamics, t_assembly, t_qp, solve_time, iterations, residual);
+      return code;
+    }
+
+    /// The irreducible C++ work of a tick, for benchmarks: computeAllTerms, the feet
+    /// kinematics (Jacobians, drifts, placements) and a warm re-solve of the last tick's QP.
+    /// Leaves the controller's state changed: time it on a kernel of its own.
+    void floor_work(const VectorXd & q, const VectorXd & v)
+    {
+      if (q.size() != nq_ || v.size() != nv_ || !qp_initialized_)
+        throw std::invalid_argument("floor_work needs q, v of the right size after a tick");
+      update_state(q, v);
+      qp_->update(H_, g_, wrench_map_, b_, C_, l_, u_);
+      qp_->solve();
+    }
+
+    // ------------------------------------------------------------ inspection
+    int output_size() const
+    {
+      return na_ + n_ + 6 + 6 + 6 + 3 + 3 + na_ + na_ + na_ + 3 + 4;
+    }
+
+    /// (H, g, A, b, C, l, u) of the last tick's hard problem (copies).
+    bp::tuple problem() const
+    {
+      return bp::make_tuple(H_, g_, MatrixXd(wrench_map_), b_, C_, l_, u_);
+    }
+
+    /// (Phi, t0) of the last tick: tau = Phi f + t0.
+    bp::tuple torque_map() const
+    {
+      return bp::make_tuple(MatrixXd(phi_t0_.leftCols(n_)), VectorXd(phi_t0_.col(n_)));
+    }
+
+    /// (q^d, nu^d, dnu^d) of the default law's postural reference, or None.
+    bp::object posture_reference() const
+    {
+      if (!reference_)
+        return bp::object();
+      return bp::make_tuple(reference_->q, reference_->velocity, reference_->acceleration);
+    }
+
+    /// X (6 x 6 nc): hdot = X f + (m g, 0) at the last tick.
+    MatrixXd wrench_map() const
+    {
+      return wrench_map_;
+    }
+
+    std::string status_name() const
+    {
+      return status_name_;
+    }
+
+    int qp_max_iter() const
+    {
+      return max_iter_;
+    }
+
+    /// Change the iteration cap (resets the warm start).
+    void set_qp_max_iter(int max_iter)
+    {
+      max_iter_ = max_iter;
+      reset_qp();
+    }
+
+  private:
+    /// x <- N_Lambda x = x - Lambda^+ (Lambda x).
+    void project(VectorXd & x)
+    {
+      tmp_n_.noalias() = lam_ * x;
+      x.noalias() -= lam_pinv_ * tmp_n_;
+    }
+
+    static void check_shape(const MatrixXd & m, Eigen::Index r, Eigen::Index c, const char * what)
+    {
+      if (m.rows() != r || m.cols() != c)
+        throw std::invalid_argument(std::string(what) + " has the wrong shape");
+    }
+
+    void update_state(const VectorXd & q, const VectorXd & v)
+    {
+      pinocchio::computeAllTerms(model_, data_, q, v);
+      // classical accelerations need a(q, v, 0): a second kinematic pass
+      pinocchio::forwardKinematics(model_, data_, q, v, zero_);
+      pinocchio::updateFramePlacements(model_, data_);
+      M_ = data_.M;
+      M_.triangularView<Eigen::StrictlyLower>() = M_.transpose();
+      h_ = data_.nle;
+      com_ = data_.com[0];
+      momentum_.noalias() = data_.Ag * v;
+      for (int k = 0; k < nc_; ++k)
+      {
+        const int fid = frame_ids_[k], r6 = 6 * k;
+        frame_jac_.setZero();
+        pinocchio::getFrameJacobian(model_, data_, fid, kLWA, frame_jac_);
+        J_.middleRows<6>(r6) = frame_jac_;
+        Jdot_v_.segment<6>(r6) =
+          pinocchio::getFrameClassicalAcceleration(model_, data_, fid, kLWA).toVector();
+        const pinocchio::SE3 & placement = data_.oMf[fid];
+        rotations_[k] = placement.rotation();
+        const Eigen::Vector3d r = placement.translation() - com_;
+        auto s = wrench_map_.block<3, 3>(3, r6);
+        s << 0.0, -r.z(), r.y(), r.z(), 0.0, -r.x(), -r.y(), r.x(), 0.0;
+      }
+    }
+
+    bool problem_is_valid() const
+    {
+      const double total = H_.sum() + g_.sum() + b_.sum() + C_.sum() + wrench_map_.sum();
+      if (!std::isfinite(total))
+        return false;
+      return (l_.array() <= u_.array()).all();
+    }
+
+    std::string solver_status_name() const
+    {
+      using proxsuite::proxqp::QPSolverOutput;
+      switch (qp_->results.info.status)
+      {
+      case QPSolverOutput::PROXQP_SOLVED:
+        return "RESIDUAL_TOO_LARGE";
+      case QPSolverOutput::PROXQP_MAX_ITER_REACHED:
+        return "PROXQP_MAX_ITER_REACHED";
+      case QPSolverOutput::PROXQP_PRIMAL_INFEASIBLE:
+        return "PROXQP_PRIMAL_INFEASIBLE";
+      case QPSolverOutput::PROXQP_DUAL_INFEASIBLE:
+        return "PROXQP_DUAL_INFEASIBLE";
+      default:
+        return "PROXQP_NOT_SOLVED";
+      }
+    }
+
+    void write(
+      Eigen::Ref<VectorXd> out,
+      Clock::time_point start,
+      Clock::time_point t_dynamics,
+      Clock::time_point t_assembly,
+      Clock::time_point t_qp,
+      double solve_time,
+      int iterations,
+      double residual)
+    {
+      Eigen::Index i = 0;
+      auto put = [&](const auto & x) {
+        out.segment(i, x.size()) = x;
+        i += x.size();
+      };
+      put(tau_);
+      put(f_);
+      put(hdot_star_);
+      Eigen::Matrix<double, 6, 1> achieved = wrench_map_ * f_ + gravity_wrench_;
+      put(achieved);
+      put(error_);
+      put(com_);
+      put(Eigen::Vector3d(com_ - x_d_));
+      put(qe_);
+      put(qa_d_);
+      put(dqa_d_);
+      out[i++] = solve_time;
+      out[i++] = iterations;
+      out[i++] = residual;
+      const auto end = Clock::now();
+      out[i++] = seconds(start, t_dynamics);
+      out[i++] = seconds(t_dynamics, t_assembly);
+      out[i++] = seconds(t_assembly, t_qp);
+      out[i++] = seconds(t_qp, end);
+    }
+
+    const Model & model_;
+    Data data_, ref_data_;
+    int law_;
+    bool welded_;
+    std::vector<int> frame_ids_;
+    int nc_ = 0, nv_ = 0, nq_ = 0, na_ = 0, n_ = 0;
+    double mass_ = 0.0;
+    Eigen::Matrix<double, 6, 1> gravity_wrench_, momentum_, error_, hdot_star_, b_;
+    Eigen::Vector3d com_, x_d_ = Eigen::Vector3d::Zero();
+    VectorXd zero_, Jdot_v_, h_, h_bar_, qe_, ve_, wq_, wv_, wa_, tmp_n_, feedback_, qa_d_, dqa_d_, ddqa_d_;
+    VectorXd joints_q_, qj_desired_, q_desired_, last_tau_, g_, f_, tau_, l_, u_;
+    VectorXd torque_limits_, cx_;
+    MatrixXd J_, M_, y_, jmjh_, lam_, base_rhs_, bar_, m_bar_, j_bar_, lw_, gram_, lam_pinv_;
+    MatrixXd lam_rhs_, post_, phi_t0_, angular_map_, posture_kp_, posture_kd_;
+    MatrixXd rates_, H_, C_, wrench_map_;
+    Eigen::Matrix<double, 6, Eigen::Dynamic> frame_jac_;
+    std::vector<Eigen::Matrix3d> rotations_;
+    Eigen::Matrix<double, 6, 6> kp_, ki_;
+    Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt6_;
+    Eigen::LLT<MatrixXd> llt_gram_;
+    std::unique_ptr<PostureReference> reference_;
+    std::vector<MatrixXd> g_local_;
+    std::vector<VectorXd> upper_;
+    int n_wrench_rows_ = 0, n_in_ = 0, max_iter_ = 300;
+    bool limits_ = false, qp_initialized_ = false;
+    double regularization_ = 1e-5, eps_abs_ = 1e-9, tolerance_ = 1e-6;
+    std::unique_ptr<proxsuite::proxqp::dense::QP<double>> qp_;
+    std::string status_name_ = "PROXQP_SOLVED";
+  };
+
+} // namespace wbc
+
+void wbc_expose_momentum_balance()
+{
+  using wbc::MomentumBalanceKernel;
+  bp::class_<MomentumBalanceKernel, boost::noncopyable>(
+    "MomentumBalanceKernel",
+    "The compiled momentum-balancing tick (see wbc/controllers/momentum_balance_kernel.cpp).",
+    bp::init<const pinocchio::Model &, const Eigen::VectorXi &, int, bool>(
+      bp::args("self", "model", "frame_ids", "law", "welded"))[bp::with_custodian_and_ward<1, 2>()])
+    .def("set_momentum_gains", &MomentumBalanceKernel::set_momentum_gains)
+    .def("set_posture_gains", &MomentumBalanceKernel::set_posture_gains)
+    .def("set_desired", &MomentumBalanceKernel::set_desired)
+    .def("set_qp", &MomentumBalanceKernel::set_qp)
+    .def("reset_qp", &MomentumBalanceKernel::reset_qp)
+    .def("set_qp_max_iter", &MomentumBalanceKernel::set_qp_max_iter)
+    .def("compute", &MomentumBalanceKernel::compute)
+    .def("floor_work", &MomentumBalanceKernel::floor_work)
+    .def("output_size", &MomentumBalanceKernel::output_size)
+    .def("problem", &MomentumBalanceKernel::problem)
+    .def("torque_map", &MomentumBalanceKernel::torque_map)
+    .def("posture_reference", &MomentumBalanceKernel::posture_reference)
+    .def("wrench_map", &MomentumBalanceKernel::wrench_map)
+    .def("status_name", &MomentumBalanceKernel::status_name);
+}

@@ -1,0 +1,18 @@
+// The compiled kernels of wbc, one Python extension module: `_wbc_kernels`.
+//
+// Each kernel lives next to the Python module whose math it implements and registers its
+// classes here. The module is top-level (not inside the wbc package) so that a checkout on
+// sys.path and an installed wheel find the same compiled module.
+
+#include <boost/python.hpp>
+#include <eigenpy/eigenpy.hpp>
+
+void wbc_expose_momentum_balance();
+
+BOOST_PYTHON_MODULE(_wbc_kernels)
+{
+  eigenpy::enableEigenPy();
+  boost::python::scope().attr("__doc__") =
+    "Compiled kernels of wbc (built by CMake at install; see wbc/kernels.py).";
+  wbc_expose_momentum_balance();
+}
