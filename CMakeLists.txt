@@ -66,7 +66,8 @@ endif()
 
 Python_add_library(_wbc_kernels MODULE WITH_SOABI
   wbc/kernels.cpp
-  wbc/controllers/momentum_balance_kernel.cpp)
+  wbc/controllers/momentum_balance_kernel.cpp
+  wbc/simulation/contact_step_kernel.cpp)
 target_compile_features(_wbc_kernels PRIVATE cxx_std_17)
 # The definitions Pinocchio's own CMake target carries (lib/cmake/pinocchio). No -march: Eigen's
 # alignment must match the wheels' binaries.

@@ -8,6 +8,7 @@
 #include <eigenpy/eigenpy.hpp>
 
 void wbc_expose_momentum_balance();
+void wbc_expose_contact_step();
 
 BOOST_PYTHON_MODULE(_wbc_kernels)
 {
@@ -15,4 +16,5 @@ BOOST_PYTHON_MODULE(_wbc_kernels)
   boost::python::scope().attr("__doc__") =
     "Compiled kernels of wbc (built by CMake at install; see wbc/kernels.py).";
   wbc_expose_momentum_balance();
+  wbc_expose_contact_step();
 }

@@ -20,6 +20,9 @@ FIELDS = {
     "sim_frictional_step_us",
     "realtime_factor",
     "linearize_s",
+    "tick_python_median_us",
+    "sim_rigid_step_python_us",
+    "sim_frictional_step_python_us",
 }
 
 
@@ -36,3 +39,9 @@ def test_bench_quick_reports_every_field(tmp_path, capsys):
     )
     assert 0.5 * result["tick_median_us"] < stages < 1.5 * result["tick_median_us"]
     assert "controller tick" in capsys.readouterr().out
+    # the backends in use are reported; with the kernels installed, the C++ floor too
+    assert result["backend"] in ("kernel", "python")
+    assert result["sim_backend"] in ("kernel", "python")
+    if result["backend"] == "kernel":
+        assert math.isfinite(result["floor_compiled_median_us"])
+        assert result["floor_compiled_median_us"] > 0

@@ -109,10 +109,14 @@ def test_block_on_slope_slides_iff_tan_exceeds_mu(make_box, tan_slope, slides):
     sim = Simulator(robot, contact_model="frictional", q0=q0, gravity=gravity)
     duration = 0.5
     u = sim.actuate()
+    normals = []
     for _ in range(round(duration / sim.dt)):
         sim.actuate(u)
+        normals.append(sim.contact_wrenches["bottom"][2])
     x = sim.q[0]
-    normal = sim.contact_wrenches["bottom"][2]
+    # the four corners share the load indeterminately and the per-period normal force chatters
+    # by a few 1e-3 around m g cos θ (ADMM tolerance + gap correction): average the last 0.1 s
+    normal = float(np.mean(normals[-100:]))
     assert normal == pytest.approx(robot.mass * g * np.cos(theta), rel=1e-3)
     assert abs(sim.q[2] - q0[2]) < 1e-5  # stays on the plane
     if slides:

@@ -17,6 +17,7 @@ import pinocchio as pin
 from ..analysis.linearization import linearize
 from ..controllers.momentum_balance_controller import momentum_balance
 from ..model.loading import load_robot
+from ..qp.proxqp_solver import ProxQPSolver
 from ..references.com_trajectories import Sinusoid
 from ..simulation.simulator import Simulator
 
@@ -67,22 +68,30 @@ def run_benchmark(
     for _ in range(n):
         states.append((sim.time, sim.q.copy(), sim.v.copy()))
         sim.actuate(controller.compute(sim.time, sim.q, sim.v))
-    controller = momentum_balance(robot, feet, com_reference=Sinusoid(), welded=False)
-    for t, q, v in states[:20]:  # warm the QP
-        controller.compute(t, q, v)
-    ticks, stages = [], []
-    for t, q, v in states:
-        controller.compute(t, q, v)
-        ticks.append(controller.status.tick_time)
-        stages.append(controller.status.stage_times)
-    stage_arr = np.array(stages)
+
+    def tick_times(backend: str) -> tuple[Any, list[float], np.ndarray]:
+        ctrl = momentum_balance(
+            robot, feet, com_reference=Sinusoid(), welded=False, backend=backend
+        )
+        for t, q, v in states[:20]:  # warm the QP
+            ctrl.compute(t, q, v)
+        ticks, stages = [], []
+        for t, q, v in states:
+            ctrl.compute(t, q, v)
+            ticks.append(ctrl.status.tick_time)
+            stages.append(ctrl.status.stage_times)
+        return ctrl, ticks, np.array(stages)
+
+    controller, ticks, stage_arr = tick_times("auto")
+    python_ticks = ticks if controller.backend == "python" else tick_times("python")[1]
 
     # Floor: computeAllTerms + feet Jacobians and drifts + the warm QP solve, same states.
     model, data = robot.model, robot.model.createData()
     zero = np.zeros(robot.nv)
     frame_ids = [robot.contact(c).frame_id for c in feet]
-    problem = controller.qp.last_problem
-    solver = controller.qp.hard
+    problem = controller.last_problem
+    solver = ProxQPSolver(problem.n, problem.A.shape[0], problem.C.shape[0])
+    solver.solve(problem)  # warm start, as the controller's
 
     def floor(i: int) -> None:
         _, q, v = states[i]
@@ -92,14 +101,24 @@ def run_benchmark(
         for fid in frame_ids:
             pin.getFrameJacobian(model, data, fid, _LWA)
             pin.getFrameClassicalAcceleration(model, data, fid, _LWA)
-        if problem is not None:
-            solver.solve(problem, check=False)
+        solver.solve(problem, check=False)
 
     floor_times = _time_calls(floor, n)
+    # The same work in C++ (one call, no Python in between): what the compiled tick adds to
+    # it is the rest of the formulation (tasks, Λ⁺, the torque map, the QP data and checks).
+    floor_compiled: list[float] = []
+    if controller.backend == "kernel":
+        probe = momentum_balance(robot, feet, com_reference=Sinusoid(), backend="kernel")
+        for t, q, v in states[:20]:
+            probe.compute(t, q, v)
+        work = probe._kernel.floor_work
+        floor_compiled = _time_calls(lambda i: work(states[i][1], states[i][2]), n)
 
-    def sim_steps(kind: str) -> list[float]:
+    def sim_steps(kind: str, backend: str = "auto") -> list[float]:
         """Time ``actuate`` alone, in closed loop (the controller's time is excluded)."""
-        s = Simulator(robot, contact_model=kind, q0=controller.q_desired, contacts=feet)
+        s = Simulator(
+            robot, contact_model=kind, q0=controller.q_desired, contacts=feet, backend=backend
+        )
         ctrl = momentum_balance(robot, feet, welded=kind == "rigid")
         out = []
         for _ in range(n):
@@ -111,6 +130,14 @@ def run_benchmark(
 
     rigid = sim_steps("rigid")
     frictional = sim_steps("frictional")
+    sim_backend = Simulator(robot, contact_model="rigid", contacts=feet).backend
+    if sim_backend == "python":
+        rigid_python, frictional_python = rigid, frictional
+    else:
+        rigid_python, frictional_python = (
+            sim_steps("rigid", "python"),
+            sim_steps("frictional", "python"),
+        )
 
     loop_sim = Simulator(robot, contact_model="frictional", q0=controller.q_desired, contacts=feet)
     loop_ctrl = momentum_balance(robot, feet, com_reference=Sinusoid())
@@ -127,17 +154,25 @@ def run_benchmark(
         "robot": robot_name,
         "contacts": contacts,
         "samples": n,
+        "backend": controller.backend,
         "tick_median_us": tick["median_us"],
         "tick_p90_us": tick["p90_us"],
         "tick_max_us": tick["max_us"],
+        "tick_python_median_us": _stats(python_ticks)["median_us"],
         "floor_median_us": floor_s["median_us"],
         "tick_over_floor": tick["median_us"] / floor_s["median_us"],
+        "floor_compiled_median_us": (
+            _stats(floor_compiled)["median_us"] if floor_compiled else float("nan")
+        ),
         "stage_dynamics_median_us": float(np.median(stage_arr[:, 0]) * 1e6),
         "stage_assembly_median_us": float(np.median(stage_arr[:, 1]) * 1e6),
         "stage_qp_median_us": float(np.median(stage_arr[:, 2]) * 1e6),
         "stage_torque_map_median_us": float(np.median(stage_arr[:, 3]) * 1e6),
         "sim_rigid_step_us": _stats(rigid)["median_us"],
         "sim_frictional_step_us": _stats(frictional)["median_us"],
+        "sim_backend": sim_backend,
+        "sim_rigid_step_python_us": _stats(rigid_python)["median_us"],
+        "sim_frictional_step_python_us": _stats(frictional_python)["median_us"],
         "realtime_factor": rtf,
         "linearize_s": lin.elapsed,
         "tsid": _tsid_status(),
@@ -170,11 +205,27 @@ def format_benchmark(result: dict[str, Any]) -> str:
             )
             + " µs",
         ),
+        (
+            "  Python tick (reference implementation)",
+            f"{result['tick_python_median_us']:.0f} µs "
+            f"({result['tick_python_median_us'] / result['tick_median_us']:.1f}× the "
+            f"{result['backend']} tick)",
+        ),
         ("floor (computeAllTerms + feet + warm QP)", f"{result['floor_median_us']:.0f} µs"),
         ("tick / floor", f"{result['tick_over_floor']:.2f}"),
         (
-            "simulator step rigid / frictional",
+            "  the floor's work in one C++ call / tick over it",
+            f"{result['floor_compiled_median_us']:.0f} µs / "
+            f"{result['tick_median_us'] / result['floor_compiled_median_us']:.2f}",
+        ),
+        (
+            f"simulator step rigid / frictional ({result['sim_backend']})",
             f"{result['sim_rigid_step_us']:.0f} / {result['sim_frictional_step_us']:.0f} µs",
+        ),
+        (
+            "  Python simulator (reference) rigid / frictional",
+            f"{result['sim_rigid_step_python_us']:.0f} / "
+            f"{result['sim_frictional_step_python_us']:.0f} µs",
         ),
         ("closed loop real-time factor (frictional)", f"{result['realtime_factor']:.2f}"),
         ("linearization", f"{result['linearize_s']:.2f} s"),

@@ -20,6 +20,8 @@ contact frame origin, expressed LOCAL_WORLD_ALIGNED, ``[force; torque]`` [N, N·
 from __future__ import annotations
 
 from collections.abc import Sequence
+from types import ModuleType
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -27,6 +29,28 @@ import pinocchio as pin
 from ..model.robot import ContactSurface
 
 CONTACT_MODELS = ("frictional", "none", "rigid")
+
+
+def _new_kernel(
+    module: ModuleType,
+    model: pin.Model,
+    kind: str,
+    h: float,
+    substeps: int,
+    max_velocity: float,
+    n_declared: int,
+    actuated_v: np.ndarray,
+    elastic: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None,
+) -> Any:
+    kernel = module.ContactStepKernel(model, kind, h, substeps, max_velocity, n_declared)
+    kernel.set_actuation([int(i) for i in actuated_v])
+    if elastic is not None:
+        eq, ev, k, d, rest = elastic
+        kernel.set_elastic(
+            [int(i) for i in eq], [int(i) for i in ev],
+            np.asarray(k, dtype=float), np.asarray(d, dtype=float), np.asarray(rest, dtype=float),
+        )  # fmt: skip
+    return kernel
 
 
 class NoContact:
@@ -60,6 +84,18 @@ class NoContact:
             tau: Total generalized force (actuation + springs + pushes), shape (nv,).
         """
         return v + h * pin.aba(self.model, self.data, q, v, tau)
+
+    def make_kernel(self, module: ModuleType, **common: Any) -> Any:
+        """A compiled ``ContactStepKernel`` doing :meth:`step` (see :class:`wbc.Simulator`)."""
+        kernel = _new_kernel(module, self.model, "none", n_declared=len(self.wrenches), **common)
+        kernel.finalize(0.0, 0.0, pin.ADMMSolverSettings(), 0.0, 0.0)
+        return kernel
+
+    def sync_kernel(self, kernel: Any) -> None:
+        """Copy the state carried between steps into ``kernel`` (nothing here)."""
+
+    def sync_from_kernel(self, kernel: Any) -> None:
+        """Copy the state carried between steps from ``kernel`` (nothing here)."""
 
 
 class RigidContact:
@@ -139,6 +175,23 @@ class RigidContact:
             self.wrenches[row] = cd.contact_force.vector
         return v + h * a
 
+    def make_kernel(self, module: ModuleType, **common: Any) -> Any:
+        """A compiled ``ContactStepKernel`` doing :meth:`step` with the same welds and gains."""
+        kernel = _new_kernel(module, self.model, "rigid", n_declared=len(self.wrenches), **common)
+        for row, cm in zip(self.active, self.models, strict=True):
+            kernel.add_weld(row, int(cm.joint1_id), cm.joint1_placement)
+        kernel.finalize(self.kp, self.kd, pin.ADMMSolverSettings(), 0.0, 0.0)
+        self.sync_kernel(kernel)
+        return kernel
+
+    def sync_kernel(self, kernel: Any) -> None:
+        """Give ``kernel`` the current weld targets."""
+        for k, cm in enumerate(self.models):
+            kernel.set_weld_target(k, cm.joint2_placement)
+
+    def sync_from_kernel(self, kernel: Any) -> None:
+        """Copy the state carried between steps from ``kernel`` (nothing: welds are fixed)."""
+
 
 class FrictionalContact:
     """Unilateral Coulomb point contacts at the sole corners against the plane z = 0.
@@ -152,13 +205,15 @@ class FrictionalContact:
        normal is +z_world) and the foot joint (joint 2). Its Jacobian row block is the corner's
        linear velocity in world axes;
     3. Delassus operator G = J M⁻¹ Jᵀ from Pinocchio's ``ConstraintCholeskyDecomposition``
-       (``getDelassusOperatorCholeskyExpression``), never formed by inverting M;
+       (``getDelassusOperatorCholeskyExpression``), never formed by inverting M (the compiled
+       kernel forms the same G densely, (U⁻¹Jᵀ)ᵀ D⁻¹ (U⁻¹Jᵀ) from the M = U D Uᵀ factors of
+       step 1, and builds J from the foot joints' WORLD Jacobians: equal to round-off);
     4. g = J v_f, plus a gap term on the normal rows: φ/h for a corner at height φ > 0 above
        the ground (so that it may approach up to the plane in this step but not cross it) and
        β φ/h with β = 0.2 for a penetration φ < 0 (soft position correction);
     5. ``ADMMConstraintSolver`` solves the NCP: impulses λᵢ in the Coulomb cone
        ‖λ_t‖ ≤ μ λ_n, σ = G λ + g in the dual cone (De Saxcé correction, ``solve_ncp``),
-       complementary;
+       complementary; warm-started from the previous step's impulses and ADMM penalty ρ;
     6. v⁺ = v_f + M⁻¹ Jᵀ λ. The contact force of corner i is λᵢ / h [N], in world axes.
 
     A corner whose gap term makes σ_n > 0 without impulse simply gets λᵢ = 0: contacts are
@@ -225,6 +280,10 @@ class FrictionalContact:
         self.settings.relative_complementarity_tol = tolerance
         self.settings.max_iterations = int(max_iterations)
         self.settings.solve_ncp = True
+        # start each solve from the previous step's ADMM penalty rho (the problem changes little
+        # between steps): about half the iterations, and no Lanczos estimate of the largest
+        # eigenvalue of G for the initial rho
+        self.settings.warmstart_rho_with_previous_result = True
         self.result = pin.ADMMSolverResult()
         self.impulses = np.zeros(self.n)
         self._normal = np.arange(2, self.n, 3)
@@ -277,3 +336,30 @@ class FrictionalContact:
             # Σ (R r_i) × f_i = R Σ r_i × (Rᵀ f_i), r_i = corner − sole origin (joint frame)
             self.wrenches[row, 3:] = rot @ (lever_map @ (f @ rot).reshape(-1))
         return v_free + pin.cholesky.solve(model, data, jac.T @ self.impulses)
+
+    def make_kernel(self, module: ModuleType, **common: Any) -> Any:
+        """A compiled ``ContactStepKernel`` doing :meth:`step` with the same corners and friction.
+
+        The ADMM settings are copied from :attr:`settings` now: later edits are not seen.
+        """
+        kernel = _new_kernel(
+            module, self.model, "frictional", n_declared=len(self.wrenches), **common
+        )
+        for k, row in enumerate(self.active):
+            s = self.surfaces[row]
+            origin = self.model.frames[s.frame_id].placement.translation
+            kernel.add_sole(
+                row, self.joints[k], self.local_corners[k], np.array(origin), float(s.friction)
+            )
+        kernel.finalize(0.0, 0.0, self.settings, self.regularization, self.penetration_correction)
+        return kernel
+
+    def sync_kernel(self, kernel: Any) -> None:
+        """Give ``kernel`` the warm start (impulses and ADMM result, rho, of the last step)."""
+        kernel.impulses = self.impulses
+        kernel.result = self.result
+
+    def sync_from_kernel(self, kernel: Any) -> None:
+        """Take the warm start (impulses and ADMM result of the last step) from ``kernel``."""
+        self.impulses[:] = kernel.impulses
+        self.result = kernel.result

@@ -20,12 +20,13 @@ any stiffness (h² λ_max((M + h²K)⁻¹ K) < 1 < 4), with a frequency error
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import overload
+from typing import Any, overload
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from .. import kernels
 from ..exceptions import (
     ChoiceError,
     InvalidParameter,
@@ -34,7 +35,12 @@ from ..exceptions import (
     require_positive,
 )
 from ..model.robot import Robot
-from .contact_models import CONTACT_MODELS, FrictionalContact, NoContact, RigidContact
+from .contact_models import (
+    CONTACT_MODELS,
+    FrictionalContact,
+    NoContact,
+    RigidContact,
+)
 from .disturbances import Push, make_push, push_generalized_force
 from .sensors import SENSOR_PATTERNS, SensorSet, actuator_paths
 
@@ -57,10 +63,17 @@ class Simulator:
         max_velocity: Any |v_i| above this [rad/s or m/s] counts as a blow-up.
         clip_torques: Clip the commanded torques to the URDF limits (off for idealized
             studies, e.g. the paper's one-foot setting whose ankle torques exceed them).
+        backend: "python" steps with the Python contact models (the reference); "kernel"
+            runs each control period in the compiled ``ContactStepKernel`` of the
+            ``_wbc_kernels`` extension (same physics and order of operations, results equal
+            to round-off and ADMM tolerance); "auto" (default) uses the kernel when it is
+            importable. Periods during which a push is active always run in Python.
+            :attr:`backend` says which one is in use.
 
     Raises:
         InvalidParameter: dt, substeps or max_velocity not positive, gravity not (3,) finite.
-        ChoiceError: Unknown contact model.
+        ChoiceError: Unknown contact model or backend.
+        ConfigError: backend="kernel" but the compiled kernels are not available.
         ContactNotFound: An unknown contact name.
         InvalidState: q0 or v0 of the wrong size or non-finite.
     """
@@ -81,6 +94,7 @@ class Simulator:
         gravity: ArrayLike | None = None,
         max_velocity: float = 1e3,
         clip_torques: bool = True,
+        backend: str = "auto",
     ) -> None:
         self.robot = robot
         self.dt = require_positive("dt", dt)
@@ -93,6 +107,8 @@ class Simulator:
         self.max_velocity = require_positive("max_velocity", max_velocity)
         if not isinstance(contact_model, str) or contact_model not in CONTACT_MODELS:
             raise ChoiceError("contact_model", str(contact_model), CONTACT_MODELS)
+        if not isinstance(backend, str) or backend not in kernels.BACKENDS:
+            raise ChoiceError("backend", str(backend), kernels.BACKENDS)
         self.contact_model = contact_model
 
         declared = list(robot.contacts.values())
@@ -139,7 +155,37 @@ class Simulator:
         self.pushes: list[Push] = []
         self.sensors = SensorSet(self)
         self._tau = np.zeros(model.nv)
+        self._kernel = self._make_kernel(backend)
+        #: "kernel" or "python": which implementation steps the physics.
+        self.backend = "python" if self._kernel is None else "kernel"
+        self._q_out = np.zeros(model.nq)
+        self._v_out = np.zeros(model.nv)
+        self._wrench_flat = self._contact.wrenches.reshape(-1)
+        self._kernel_synced = False
         self.reset()
+
+    def _make_kernel(self, backend: str) -> Any:
+        module = kernels.resolve(backend, True, "Simulator")
+        if module is None:
+            return None
+        robot = self.robot
+        elastic = None
+        if len(robot.elastic_joints):
+            elastic = (
+                robot.elastic_q,
+                robot.elastic_v,
+                robot.stiffness,
+                robot.damping,
+                robot.rest,
+            )
+        return self._contact.make_kernel(
+            module,
+            h=self.h,
+            substeps=self.substeps,
+            max_velocity=self.max_velocity,
+            actuated_v=self._actuated_v,
+            elastic=elastic,
+        )
 
     # ------------------------------------------------------------------ state
     def reset(self, seed: int | None = None) -> None:
@@ -167,6 +213,10 @@ class Simulator:
         self.iterations = 0
         self._contact.reset(q)
         self._wrenches = self._contact.wrenches
+        if self._kernel is not None:
+            self._kernel.reset()
+            self._contact.sync_kernel(self._kernel)
+            self._kernel_synced = True
 
     def set_state(self, q: ArrayLike, v: ArrayLike | None = None) -> None:
         """Overwrite the state (time, weld targets and pushes are kept).
@@ -174,7 +224,9 @@ class Simulator:
         Raises:
             InvalidState: Wrong size or non-finite.
         """
-        self._q, self._v = self.robot.check_state(q, v)
+        q, v = self.robot.check_state(q, v)
+        # own copies: the kernel path writes the next state into the previous state's buffers
+        self._q, self._v = q.copy(), v.copy()
 
     @property
     def q(self) -> np.ndarray:
@@ -338,12 +390,12 @@ class Simulator:
         cmd = np.asarray(u, dtype=float).reshape(-1)
         if cmd.shape != (self.robot.na,):
             raise InvalidParameter("u", u, f"must have shape ({self.robot.na},)")
-        if not np.all(np.isfinite(cmd)):
+        if not np.isfinite(cmd).all():
             raise InvalidParameter("u", u, "must be finite (no NaN or inf)")
         lim = self.torque_limits
-        applied = np.clip(cmd, -lim, lim)
+        applied = np.minimum(np.maximum(cmd, -lim), lim)  # = np.clip, without its overhead
         self.clipped = applied != cmd
-        if self.clipped.any():
+        if np.count_nonzero(self.clipped):
             self.clip_count += 1
         self._u = applied
         self._advance(applied)
@@ -354,6 +406,43 @@ class Simulator:
         self.actuate(u)
 
     def _advance(self, u: np.ndarray) -> None:
+        if self._kernel is not None:
+            if not self.pushes or not self._push_active():
+                self._advance_kernel(u)
+                return
+            if self._kernel_synced:
+                self._contact.sync_from_kernel(self._kernel)
+                self._kernel_synced = False
+        self._advance_python(u)
+
+    def _push_active(self) -> bool:
+        t0, h = self.time, self.h
+        return any(p.active(t0 + sub * h) for p in self.pushes for sub in range(self.substeps))
+
+    def _advance_kernel(self, u: np.ndarray) -> None:
+        kernel = self._kernel
+        if not self._kernel_synced:
+            self._contact.sync_kernel(kernel)
+            self._kernel_synced = True
+        if self.substeps == 1:
+            wrenches = self._contact.wrenches
+            failed = kernel.advance(
+                self._q, self._v, u, self._q_out, self._v_out, self._wrench_flat
+            )
+        else:
+            wrenches = np.empty_like(self._contact.wrenches)
+            failed = kernel.advance(
+                self._q, self._v, u, self._q_out, self._v_out, wrenches.reshape(-1)
+            )
+        if failed >= 0:
+            self._check(self._q_out, self._v_out, (failed + 1) * self.h)
+        self._q, self._q_out = self._q_out, self._q
+        self._v, self._v_out = self._v_out, self._v
+        self._wrenches = wrenches
+        self._steps += 1
+        self.iterations = kernel.iterations
+
+    def _advance_python(self, u: np.ndarray) -> None:
         robot, model, h = self.robot, self.model, self.h
         q, v = self._q, self._v
         tau = self._tau
