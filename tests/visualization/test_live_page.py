@@ -24,36 +24,47 @@ def _browser():
     return None
 
 
-def test_live_page_shows_the_robot_upright(tmp_path):
-    browser = _browser()
-    if browser is None:
-        pytest.skip("no chromium: run .ci/install-browser (apt-get install chromium)")
+def _capture(browser, robot, tmp_path, budget_ms):
+    """A headless-Chromium screenshot of a live viewer showing ``robot`` at q0, (H, W, 3)."""
     import matplotlib.image
 
-    robot = wbc.load_robot("icub")
     with Viewer(robot) as viewer:
         viewer.display(robot.q0, 0.0, force=True)
         viewer.set_camera(*default_camera(1.05))
         viewer.flush()
-        png = tmp_path / "live.png"
+        png = tmp_path / f"live-{budget_ms}.png"
         flags = [
             "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
             "--disable-component-update", "--no-first-run", "--disable-sync",
-            f"--user-data-dir={tmp_path / 'profile'}", f"--screenshot={png}",
-            "--window-size=800,600", "--virtual-time-budget=10000",
+            f"--user-data-dir={tmp_path / f'profile-{budget_ms}'}", f"--screenshot={png}",
+            "--window-size=800,600", f"--virtual-time-budget={budget_ms}",
             "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
         ]  # fmt: skip
         subprocess.run(
-            [browser, *flags, viewer.url], check=True, timeout=90, capture_output=True,
+            [browser, *flags, viewer.url], check=True, timeout=120, capture_output=True,
             env={**os.environ, "HOME": str(tmp_path)},
         )  # fmt: skip
-    image = matplotlib.image.imread(png)[..., :3]
-    assert image.std() > 0.01  # the page rendered (background gradient)
-    # The robot is grey on meshcat's blue background; the grid lines are grey too but thin
-    # and horizontal, so only columns with many grey pixels belong to the robot.
-    grey = (np.abs(image[..., 0] - image[..., 2]) < 0.12) & (image.sum(axis=2) > 0.3)
-    grey[:25, 500:] = False  # the "Open Controls" bar
-    cols = np.flatnonzero(grey.sum(axis=0) > 40)
+    return matplotlib.image.imread(png)[..., :3]
+
+
+def test_live_page_shows_the_robot_upright(tmp_path):
+    browser = _browser()
+    if browser is None:
+        pytest.skip("no chromium: run .ci/install-browser (apt-get install chromium)")
+    robot = wbc.load_robot("icub")
+    # The meshes reach the page over the websocket in real time, not in Chromium's virtual
+    # time: on a loaded machine the first capture can come before them. Two tries, the second
+    # with a longer budget.
+    for budget in (10000, 30000):
+        image = _capture(browser, robot, tmp_path, budget)
+        assert image.std() > 0.01  # the page rendered (background gradient)
+        # The robot is grey on meshcat's blue background; the grid lines are grey too but thin
+        # and horizontal, so only columns with many grey pixels belong to the robot.
+        grey = (np.abs(image[..., 0] - image[..., 2]) < 0.12) & (image.sum(axis=2) > 0.3)
+        grey[:25, 500:] = False  # the "Open Controls" bar
+        cols = np.flatnonzero(grey.sum(axis=0) > 40)
+        if len(cols) > 20:
+            break
     assert len(cols) > 20, "the robot is not in the picture"
     rows = np.flatnonzero(grey[:, cols].sum(axis=1) > 2)
     height, width = np.ptp(rows), np.ptp(cols)
