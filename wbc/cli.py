@@ -60,6 +60,7 @@ def _cmd_balance(args: argparse.Namespace) -> int:
         sim=args.sim,
         seed=args.seed,
         elastic_ankles=args.elastic_ankles,
+        elastic_law=args.elastic_law,
     )
     robot = build_robot_for(spec, geometry=bool(args.viz or args.record))
     viewer = None
@@ -185,7 +186,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``wbc`` command."""
     from .controllers import LAWS
-    from .experiments.balance import CONTACT_SETS, SIMULATORS
+    from .experiments.balance import CONTACT_SETS, ELASTIC_LAWS, SIMULATORS
 
     parser = argparse.ArgumentParser(prog="wbc", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -209,6 +210,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         help="series-elastic ankle pitch joints of this stiffness [N·m/rad]",
+    )
+    bal.add_argument(
+        "--elastic-law",
+        choices=ELASTIC_LAWS,
+        default="rigid-equivalent",
+        help="steer the springs (rigid-equivalent) or treat them as passive joints",
     )
     bal.add_argument("--json", default=None, help="write the summary as JSON")
     bal.add_argument("--viz", action="store_true", help="show the run live in meshcat")

@@ -173,34 +173,47 @@ def test_default_law_tracks_com_sinusoids_for_30_s(contacts, amplitude, frequenc
 
 
 # ---------------------------------------------------------------- elastic ankles
+def elastic_run(k, sim, law="rigid-equivalent", duration=30.0):
+    spec = BalanceSpec(
+        contacts="two-feet", amplitude=0.035, frequency=0.35, duration=duration, sim=sim,
+        elastic_ankles=k, elastic_law=law,
+    )  # fmt: skip
+    return run_balance(spec, progress=False)
+
+
+def assert_balances(result):
+    assert not (result.fell or result.diverged)
+    assert set(result.qp_status_counts) == {"OK"}
+    assert result.com_rms_m < 5e-3
+    assert result.foot_slip_max_m < 1e-3 and result.foot_lift_max_m < 1e-3
+
+
 @pytest.mark.slow
-def test_series_elastic_ankles_balance_and_stay_close_to_rigid():
-    """Series-elastic ankle pitch (k = 5000 N·m/rad, lightly damped), two feet, rigid
-    simulator: balances the two-feet sinusoid for 30 s; over three decades of k the joint
-    trajectories stay within 1e-3 rad RMS of the rigid robot's. (We measured no monotonic
-    convergence in k: the difference, ≈ 3.5e-4 rad, is the same from k = 10 to 5e3 and grows
-    above, where the rotor mode hω ≫ 1 is no longer resolved at dt = 1 ms.)"""
-    from wbc.experiments.balance import build_robot_for
+@pytest.mark.parametrize("sim", ["rigid", "frictional"])
+def test_series_elastic_ankles_balance_the_two_feet_sinusoid(sim):
+    """Series-elastic ankle pitch, k = 5000 N·m/rad, lightly damped (d = 0.02 √k), 30 s of
+    the 0.035 m, 0.35 Hz sinusoid, with the springs steered by the rigid-equivalent law
+    (wbc.controllers.SeriesElasticController). The convergence to the rigid robot as k
+    grows is in test_series_elastic.py."""
+    result = elastic_run(5000.0, sim)
+    assert_balances(result)
+    golden(f"elastic_5000_{sim}_com_rms_m", result.com_rms_m, rel=0.3, abs_=1e-6)
 
-    def run(k, duration):
-        spec = BalanceSpec(
-            contacts="two-feet",
-            amplitude=0.035,
-            frequency=0.35,
-            duration=duration,
-            sim="rigid",
-            elastic_ankles=k,
-        )
-        robot = build_robot_for(spec)
-        result = run_balance(spec, robot=robot, keep_series=True)
-        return result, result.series["q"][:, robot.actuated_q]
 
-    soft, _ = run(5000.0, 30.0)
-    assert not soft.diverged and soft.com_rms_m < 5e-3
-    assert set(soft.qp_status_counts) == {"OK"}
-    golden("elastic_5000_com_rms_m", soft.com_rms_m, rel=0.3, abs_=1e-6)
-    _, q_rigid = run(None, 4.0)
-    for k in (50.0, 500.0, 5000.0):
-        result, q = run(k, 4.0)
-        assert not result.diverged
-        assert np.sqrt(np.mean((q - q_rigid) ** 2)) < 1e-3
+@pytest.mark.slow
+def test_softest_series_elastic_ankles_that_balance_on_frictional_feet():
+    """The README's softest k: 10 N·m/rad still balances 30 s on frictional feet (the ankle
+    springs deflect by up to ≈ 0.4 rad); 8 N·m/rad diverged within 1 s when measured."""
+    result = elastic_run(10.0, "frictional")
+    assert_balances(result)
+    golden("elastic_10_frictional_com_rms_m", result.com_rms_m, rel=0.3, abs_=1e-6)
+
+
+@pytest.mark.slow
+def test_passive_series_elastic_ankles_balance_only_on_welded_feet():
+    """The passive-joint law keeps each spring's torque at its current value: with the feet
+    welded it balances (the internal wrenches take the ankle moments), on frictional feet it
+    cannot put a moment on the soles and loses the robot (see test_series_elastic.py)."""
+    result = elastic_run(5000.0, "rigid", law="passive")
+    assert_balances(result)
+    golden("elastic_5000_com_rms_m", result.com_rms_m, rel=0.3, abs_=1e-6)

@@ -7,6 +7,7 @@ from .momentum_balance_controller import (
     MomentumBalanceController,
     momentum_balance,
 )
+from .series_elastic import SeriesElasticController
 
 __all__ = [
     "LAWS",
@@ -14,6 +15,7 @@ __all__ = [
     "ControllerStatus",
     "MomentumBalanceController",
     "MomentumGains",
+    "SeriesElasticController",
     "load_gains",
     "momentum_balance",
     "preset_gains",

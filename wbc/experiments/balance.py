@@ -25,6 +25,7 @@ import pinocchio as pin
 
 from ..controllers.gains import BalanceGains, resolve_gains
 from ..controllers.momentum_balance_controller import LAWS, momentum_balance
+from ..controllers.series_elastic import SeriesElasticController
 from ..exceptions import ChoiceError, InvalidParameter, SimulationDiverged
 from ..model.loading import load_robot
 from ..model.robot import Robot
@@ -34,6 +35,7 @@ from ..simulation.simulator import Simulator
 
 CONTACT_SETS = ("two-feet", "left-foot")
 SIMULATORS = ("rigid", "frictional")
+ELASTIC_LAWS = ("rigid-equivalent", "passive")
 
 
 @dataclass(frozen=True)
@@ -55,6 +57,10 @@ class BalanceSpec:
         seed: Seed of the initial perturbation (None: start exactly at the equilibrium).
         elastic_ankles: Stiffness of series-elastic joints after both ankle pitch joints
             [N·m/rad] (None: rigid ankles).
+        elastic_law: How the controller treats them: ``"rigid-equivalent"`` (the rigid
+            robot's controller on the link-side state, the springs steered by the motors:
+            :class:`wbc.controllers.SeriesElasticController`) or ``"passive"`` (unactuated
+            joints with a known spring torque, in the QP's consistency rows).
         push_force: Force of a push on ``push_frame`` [N], shape (3,), world axes
             (LOCAL_WORLD_ALIGNED, at the frame origin); all zeros: no push.
         push_frame: Frame pushed, e.g. ``"root_link"`` (pelvis) or ``"chest"`` on iCub.
@@ -89,6 +95,7 @@ class BalanceSpec:
     dt: float = 1e-3
     seed: int | None = None
     elastic_ankles: float | None = None
+    elastic_law: str = "rigid-equivalent"
     push_force: tuple[float, float, float] = (0.0, 0.0, 0.0)
     push_frame: str = "root_link"
     push_start: float = 0.1
@@ -137,6 +144,8 @@ class BalanceSpec:
             raise ChoiceError("sim", self.sim, SIMULATORS)
         if self.law not in LAWS:
             raise ChoiceError("law", self.law, LAWS)
+        if self.elastic_law not in ELASTIC_LAWS:
+            raise ChoiceError("elastic_law", self.elastic_law, ELASTIC_LAWS)
         for name in ("amplitude", "frequency", "duration", "dt"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value)):
@@ -297,9 +306,12 @@ def run_balance(
     """
     robot = robot if robot is not None else build_robot_for(spec)
     contacts = _contacts(robot, spec.contacts)
-    believed = controller_robot_for(spec, robot)
+    steered = spec.elastic_ankles is not None and spec.elastic_law == "rigid-equivalent"
+    # the rigid-equivalent law controls the rigid robot (the link side, exactly: massless rotors)
+    modelled = load_robot(spec.robot, geometry=False) if steered else robot
+    believed = controller_robot_for(spec, modelled)
     noisy = spec.noise_q > 0 or spec.noise_v > 0
-    measured_true = believed is robot and not noisy
+    measured_true = believed is modelled and not noisy
     rng = np.random.default_rng([0 if spec.seed is None else spec.seed, 1])
     reference = (
         Sinusoid(amplitude=spec.amplitude, frequency=spec.frequency, axis=spec.axis)
@@ -307,7 +319,7 @@ def run_balance(
         else Constant()
     )
     welded = spec.sim == "rigid"
-    controller = momentum_balance(
+    controller: Any = momentum_balance(
         believed,
         contacts,
         law=spec.law,
@@ -315,6 +327,8 @@ def run_balance(
         com_reference=reference,
         welded=welded,
     )
+    if steered:
+        controller = SeriesElasticController(robot, controller)
     sim = Simulator(
         robot,
         dt=spec.dt,
@@ -332,9 +346,10 @@ def run_balance(
     actuated_q = robot.actuated_q
     # CoM offset of the controller's model at the desired posture: the true reference is the
     # controller's reference minus this offset (zero without model errors).
+    q_model = controller.controller.q_desired if steered else controller.q_desired
     com_offset = pin.centerOfMass(
-        believed.model, believed.model.createData(), controller.q_desired
-    ) - pin.centerOfMass(robot.model, robot.model.createData(), controller.q_desired)
+        believed.model, believed.model.createData(), q_model
+    ) - pin.centerOfMass(modelled.model, modelled.model.createData(), q_model)
     n = max(1, round(spec.duration / spec.dt))
     period_ticks = round(1.0 / (spec.frequency * spec.dt)) if spec.amplitude > 0 else 0
     com_err = np.zeros(n)
