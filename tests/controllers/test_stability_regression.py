@@ -5,6 +5,7 @@ beyond their tolerance fails loudly. Regenerate them deliberately with
 ``WBC_UPDATE_GOLDEN=1 pytest tests/controllers/test_stability_regression.py``.
 """
 
+import dataclasses
 import json
 import os
 from pathlib import Path
@@ -15,8 +16,10 @@ import pytest
 import wbc
 from wbc.analysis.linearization import RigidClosedLoop, linearize
 from wbc.controllers import momentum_balance
+from wbc.controllers.gains import resolve_gains
 from wbc.experiments.balance import BalanceSpec, run_balance
 from wbc.simulation import Simulator
+from wbc.tasks.feet_fixed import feet_fixed_momentum_map
 
 GOLDEN_FILE = Path(__file__).with_name("golden_stability.json")
 UPDATE = os.environ.get("WBC_UPDATE_GOLDEN") == "1"
@@ -118,6 +121,37 @@ def test_classical_zero_dynamics_do_not_converge(icub):
     assert h_err[-1] < 0.05 * h_err.max()
     assert q_err[-1000:].min() > 0.5 * q_err.max()
     golden("classical_perturbed_one_foot_final_joint_error", float(q_err[-1]), 0.2)
+
+
+def test_classical_law_with_less_postural_damping_has_unstable_zero_dynamics(icub):
+    """The paper's unstable zero dynamics, reproduced on this model with K_d^j = 0.1 (the 2016
+    preset's K_d^j = 0.5 keeps this model stable: the pair crosses into Re λ > 0 below
+    K_d^j ≈ 0.237). One foot, classical law, nava2016 stiffnesses: the linearization has a
+    complex pair with a positive real part; from a 1e-6 rad start, the joint error grows
+    exponentially at that rate (fitted on the envelope, one oscillation period per sample)
+    while the momentum error stays near zero: the motion lives in the zero dynamics."""
+    preset = resolve_gains(icub, "nava2016", LEFT)
+    gains = dataclasses.replace(
+        preset, posture_kd=0.1 * np.eye(icub.na), name="nava2016, K_d^j = 0.1"
+    )
+    ev = spectrum(icub, LEFT, "classical", gains)
+    lam = ev[np.argmax(ev.real)]
+    assert lam.real > 0.3 and abs(lam.imag) > 1.0
+    golden("classical_kd0.1_one_foot_max_real", float(lam.real), rel=0.02)
+    q_err, h_err = _perturbed_run(icub, LEFT, "classical", gains, 1e-6, 8.0)
+    window = round(2 * np.pi / abs(lam.imag) / 1e-3)
+    envelope = q_err[: len(q_err) // window * window].reshape(-1, window).max(axis=1)
+    t = (np.arange(len(envelope)) + 0.5) * window * 1e-3
+    late = slice(len(envelope) // 3, None)
+    rate = np.polyfit(t[late], np.log(envelope[late]), 1)[0]
+    assert rate == pytest.approx(lam.real, rel=0.05)
+    assert envelope[-1] > 20 * envelope[0]  # e^{8 Re λ} ≈ 170 once the stable modes died out
+    # H̃ = J_G q̇ would reach ‖J_G‖ ‖q̇‖ for a generic joint motion of this speed
+    controller = momentum_balance(icub, LEFT, "classical", gains=gains, welded=True)
+    j_g = feet_fixed_momentum_map(icub, controller.q_desired, LEFT)
+    qdot_scale = abs(lam) * q_err.max()
+    assert h_err.max() < 1e-2 * np.linalg.norm(j_g, 2) * qdot_scale
+    golden("classical_kd0.1_one_foot_growth_rate", float(rate), rel=0.05)
 
 
 # ---------------------------------------------------------------- CoM sinusoids
