@@ -118,6 +118,15 @@ def test_soft_fallback_is_the_same_in_both(icub):
     assert fast.status.qp_status == plain.status.qp_status == "OK"
 
 
+def test_before_the_first_tick_both_report_the_nominal_posture(icub):
+    fast = momentum_balance(icub, TWO, backend="kernel")
+    plain = momentum_balance(icub, TWO, backend="python")
+    assert fast.last_problem is None and plain.last_problem is None
+    for x, y in zip(fast.posture_reference(), plain.posture_reference(), strict=True):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(fast.posture_reference()[0], icub.q0[icub.actuated_q])
+
+
 def test_backend_choice(icub):
     assert momentum_balance(icub, TWO).backend == "kernel"
     assert momentum_balance(icub, TWO, backend="python").backend == "python"

@@ -316,7 +316,7 @@ class MomentumBalanceController:
 
     def posture_reference(self) -> tuple[np.ndarray, np.ndarray]:
         """(q_a^d, q̇_a^d) of the last tick over the actuated joints, shapes (na,)."""
-        if self._kernel is not None:
+        if self._kernel is not None and self._kernel_ticks:
             out, kv = self._kernel_out, self._kv
             return out[kv["qa_d"]].copy(), out[kv["dqa_d"]].copy()
         return self._qa_d.copy(), self._dqa_d.copy()
