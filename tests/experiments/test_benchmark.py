@@ -12,10 +12,11 @@ FIELDS = {
     "tick_max_us",
     "floor_median_us",
     "tick_over_floor",
-    "stage_dynamics_median_us",
-    "stage_assembly_median_us",
-    "stage_qp_median_us",
-    "stage_torque_map_median_us",
+    *(
+        f"stage_{k}_{stat}_us"
+        for k in ("dynamics", "assembly", "qp", "torque_map")
+        for stat in ("median", "p90", "max")
+    ),
     "sim_rigid_step_us",
     "sim_frictional_step_us",
     "realtime_factor",

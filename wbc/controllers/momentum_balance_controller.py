@@ -70,7 +70,9 @@ class ControllerStatus:
         solve_time: Time spent in the QP solver [s].
         tick_time: Time of the whole :meth:`compute` call [s].
         stage_times: Time of each stage [s]: dynamics (state update), assembly (tasks and
-            the affine torque map), QP (build and solve), torque map (τ = Φ f + t₀, checks).
+            the affine torque map), QP (build and solve), torque map (τ = Φ f + t₀, checks;
+            with the compiled tick, also the Python around the call: the CoM reference and
+            this status).
         iterations: QP solver iterations.
         com: x_com of the state the tick saw, world frame, shape (3,) [m].
         com_error: x_com − x_com^d, world frame, shape (3,) [m].

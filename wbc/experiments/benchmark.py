@@ -22,6 +22,8 @@ from ..references.com_trajectories import Sinusoid
 from ..simulation.simulator import Simulator
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+STAGES = ("dynamics", "assembly", "qp", "torque_map")
+"""The tick's stages (ControllerStatus.stage_times), in order."""
 
 
 def _stats(samples: list[float] | np.ndarray) -> dict[str, float]:
@@ -164,10 +166,11 @@ def run_benchmark(
         "floor_compiled_median_us": (
             _stats(floor_compiled)["median_us"] if floor_compiled else float("nan")
         ),
-        "stage_dynamics_median_us": float(np.median(stage_arr[:, 0]) * 1e6),
-        "stage_assembly_median_us": float(np.median(stage_arr[:, 1]) * 1e6),
-        "stage_qp_median_us": float(np.median(stage_arr[:, 2]) * 1e6),
-        "stage_torque_map_median_us": float(np.median(stage_arr[:, 3]) * 1e6),
+        **{
+            f"stage_{name}_{stat}": value
+            for k, name in enumerate(STAGES)
+            for stat, value in _stats(stage_arr[:, k]).items()
+        },
         "sim_rigid_step_us": _stats(rigid)["median_us"],
         "sim_frictional_step_us": _stats(frictional)["median_us"],
         "sim_backend": sim_backend,
@@ -193,18 +196,18 @@ def format_benchmark(result: dict[str, Any]) -> str:
     """A table of the benchmark's numbers."""
     rows = [
         (
-            "controller tick median / p90 / max",
+            f"controller tick median / p90 / max ({result['backend']})",
             f"{result['tick_median_us']:.0f} / {result['tick_p90_us']:.0f} / "
             f"{result['tick_max_us']:.0f} µs",
         ),
-        (
-            "  dynamics / assembly / QP / torque map",
-            " / ".join(
-                f"{result[f'stage_{k}_median_us']:.0f}"
-                for k in ("dynamics", "assembly", "qp", "torque_map")
+        *[
+            (
+                f"  {name.replace('_', ' ')}",
+                f"{result[f'stage_{name}_median_us']:.0f} / "
+                f"{result[f'stage_{name}_p90_us']:.0f} / {result[f'stage_{name}_max_us']:.0f} µs",
             )
-            + " µs",
-        ),
+            for name in STAGES
+        ],
         (
             "  Python tick (reference implementation)",
             f"{result['tick_python_median_us']:.0f} µs "
