@@ -8,7 +8,6 @@ are meaningful even on a noisy machine. Medians, p90 and max over repeated calls
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -23,6 +22,8 @@ from ..simulation.simulator import Simulator
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 STAGES = ("dynamics", "assembly", "qp", "torque_map")
+BLOCK = 25
+"""States per block of the interleaved timing (see run_benchmark)."""
 """The tick's stages (ControllerStatus.stage_times), in order."""
 
 
@@ -33,15 +34,6 @@ def _stats(samples: list[float] | np.ndarray) -> dict[str, float]:
         "p90_us": float(np.percentile(arr, 90)),
         "max_us": float(arr.max()),
     }
-
-
-def _time_calls(fn: Callable[[int], Any], n: int) -> list[float]:
-    out = []
-    for i in range(n):
-        start = time.perf_counter()
-        fn(i)
-        out.append(time.perf_counter() - start)
-    return out
 
 
 def run_benchmark(
@@ -71,21 +63,16 @@ def run_benchmark(
         states.append((sim.time, sim.q.copy(), sim.v.copy()))
         sim.actuate(controller.compute(sim.time, sim.q, sim.v))
 
-    def tick_times(backend: str) -> tuple[Any, list[float], np.ndarray]:
+    def warm(backend: str) -> Any:
         ctrl = momentum_balance(
             robot, feet, com_reference=Sinusoid(), welded=False, backend=backend
         )
         for t, q, v in states[:20]:  # warm the QP
             ctrl.compute(t, q, v)
-        ticks, stages = [], []
-        for t, q, v in states:
-            ctrl.compute(t, q, v)
-            ticks.append(ctrl.status.tick_time)
-            stages.append(ctrl.status.stage_times)
-        return ctrl, ticks, np.array(stages)
+        return ctrl
 
-    controller, ticks, stage_arr = tick_times("auto")
-    python_ticks = ticks if controller.backend == "python" else tick_times("python")[1]
+    controller = warm("auto")
+    reference = warm("python") if controller.backend == "kernel" else None
 
     # Floor: computeAllTerms + feet Jacobians and drifts + the warm QP solve, same states.
     model, data = robot.model, robot.model.createData()
@@ -95,8 +82,7 @@ def run_benchmark(
     solver = ProxQPSolver(problem.n, problem.A.shape[0], problem.C.shape[0])
     solver.solve(problem)  # warm start, as the controller's
 
-    def floor(i: int) -> None:
-        _, q, v = states[i]
+    def floor(q: np.ndarray, v: np.ndarray) -> None:
         pin.computeAllTerms(model, data, q, v)
         pin.forwardKinematics(model, data, q, v, zero)
         pin.updateFramePlacements(model, data)
@@ -105,16 +91,39 @@ def run_benchmark(
             pin.getFrameClassicalAcceleration(model, data, fid, _LWA)
         solver.solve(problem, check=False)
 
-    floor_times = _time_calls(floor, n)
     # The same work in C++ (one call, no Python in between): what the compiled tick adds to
     # it is the rest of the formulation (tasks, Λ⁺, the torque map, the QP data and checks).
-    floor_compiled: list[float] = []
+    work = None
     if controller.backend == "kernel":
-        probe = momentum_balance(robot, feet, com_reference=Sinusoid(), backend="kernel")
-        for t, q, v in states[:20]:
-            probe.compute(t, q, v)
-        work = probe._kernel.floor_work
-        floor_compiled = _time_calls(lambda i: work(states[i][1], states[i][2]), n)
+        work = warm("kernel")._kernel.floor_work
+
+    # Interleaved in blocks of BLOCK states: each block is timed for every implementation
+    # (caches warm within a block, as in a tight loop), and the blocks alternate fast
+    # enough that the ratios compare work done at the same moment (this VM's speed drifts by
+    # up to 2× over minutes).
+    ticks, stages, python_ticks, floor_times, floor_compiled = [], [], [], [], []
+    for first in range(0, n, BLOCK):
+        block = states[first : first + BLOCK]
+        for t, q, v in block:
+            controller.compute(t, q, v)
+            ticks.append(controller.status.tick_time)
+            stages.append(controller.status.stage_times)
+        for _, q, v in block:
+            begin = time.perf_counter()
+            floor(q, v)
+            floor_times.append(time.perf_counter() - begin)
+        if work is not None:
+            for _, q, v in block:
+                begin = time.perf_counter()
+                work(q, v)
+                floor_compiled.append(time.perf_counter() - begin)
+        if reference is not None:
+            for t, q, v in block:
+                reference.compute(t, q, v)
+                python_ticks.append(reference.status.tick_time)
+    stage_arr = np.array(stages)
+    if reference is None:
+        python_ticks = ticks
 
     def sim_steps(kind: str, backend: str = "auto") -> list[float]:
         """Time ``actuate`` alone, in closed loop (the controller's time is excluded)."""
