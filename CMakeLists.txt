@@ -19,17 +19,17 @@ endif()
 find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
 
 # The cmeel prefixes (site-packages/cmeel.prefix) of the wheels, found without importing them:
-# Pinocchio's (.../cmeel.prefix/lib/pythonX.Y/site-packages/pinocchio) for its headers and
-# libraries, and the first one with Eigen's headers (cmeel-eigen, a build requirement only).
-# In an isolated build, the target environment's own cmeel paths may come first on sys.path
-# (its cmeel.pth), and that environment has pin but not necessarily cmeel-eigen.
+# the build environment's Pinocchio (headers and libraries) and the first one with Eigen's
+# headers (cmeel-eigen, a build requirement only). In an isolated build, the target
+# environment's own cmeel paths come first on sys.path (its cmeel.pth): it may hold another
+# pin, or none, and no cmeel-eigen. wbc.kernels checks the versions at import.
 set(WBC_FIND_PREFIXES [=[
-import importlib.util, pathlib, sys
-spec = importlib.util.find_spec("pinocchio")
-print(pathlib.Path(spec.origin).resolve().parents[4] if spec else "")
+import pathlib, sys
 prefixes = []
 for entry in map(pathlib.Path, sys.path):
     prefixes += [entry / "cmeel.prefix", *[p for p in entry.parents if p.name == "cmeel.prefix"]]
+# the last one: pip's isolated build environment comes after the target's own cmeel paths
+print(next((str(p) for p in reversed(prefixes) if (p / "include" / "pinocchio").is_dir()), ""))
 print(next((str(p / "include" / "eigen3") for p in prefixes if (p / "include" / "eigen3" / "Eigen" / "Core").exists()), ""))
 ]=])
 execute_process(

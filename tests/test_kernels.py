@@ -35,3 +35,18 @@ def test_resolve_backends(monkeypatch):
     assert wbc.kernels.resolve("auto", True, "thing") is None
     with pytest.raises(ConfigError, match="WBC_KERNELS=0"):
         wbc.kernels.resolve("kernel", True, "thing")
+
+
+def test_kernels_built_against_other_libraries_are_refused(monkeypatch):
+    """A module compiled against another pinocchio or eigenpy would not match their C++
+    classes: load() refuses it and says to reinstall (everything then runs in Python)."""
+    module = wbc.kernels.load()
+    if module is None:
+        pytest.skip("the compiled kernels are not installed")
+    monkeypatch.setattr(module, "pinocchio_version", "0.0.1")
+    monkeypatch.setattr(wbc.kernels, "_module", None)
+    monkeypatch.setattr(wbc.kernels, "_loaded", False)
+    monkeypatch.setattr(wbc.kernels, "_reason", "")
+    assert wbc.kernels.load() is None
+    assert "reinstall" in wbc.kernels.unavailable_reason()
+    assert "0.0.1" in wbc.kernels.unavailable_reason()

@@ -5,7 +5,9 @@
 // sys.path and an installed wheel find the same compiled module.
 
 #include <boost/python.hpp>
+#include <eigenpy/config.hpp>
 #include <eigenpy/eigenpy.hpp>
+#include <pinocchio/config.hpp>
 
 void wbc_expose_momentum_balance();
 void wbc_expose_contact_step();
@@ -15,6 +17,10 @@ BOOST_PYTHON_MODULE(_wbc_kernels)
   eigenpy::enableEigenPy();
   boost::python::scope().attr("__doc__") =
     "Compiled kernels of wbc (built by CMake at install; see wbc/kernels.py).";
+  // The versions compiled against: wbc.kernels refuses the module if the running ones differ
+  // (their C++ classes would not match).
+  boost::python::scope().attr("pinocchio_version") = PINOCCHIO_VERSION;
+  boost::python::scope().attr("eigenpy_version") = EIGENPY_VERSION;
   wbc_expose_momentum_balance();
   wbc_expose_contact_step();
 }

@@ -38,11 +38,20 @@ def load() -> ModuleType | None:
         else:
             try:
                 # pinocchio first: it loads the libraries and Python converters the kernels use
-                importlib.import_module("pinocchio")
+                pinocchio = importlib.import_module("pinocchio")
+                eigenpy = importlib.import_module("eigenpy")
                 import _wbc_kernels
 
-                _module = _wbc_kernels
-            except ImportError as err:
+                built = (_wbc_kernels.pinocchio_version, _wbc_kernels.eigenpy_version)
+                running = (pinocchio.__version__, eigenpy.__version__)
+                if built != running:
+                    _reason = (
+                        f"built against pinocchio/eigenpy {built}, running {running}: "
+                        "reinstall wbc (pip install .) to rebuild them"
+                    )
+                else:
+                    _module = _wbc_kernels
+            except (ImportError, AttributeError) as err:
                 _reason = f"{type(err).__name__}: {err}"
     return _module
 
