@@ -152,3 +152,22 @@ def test_state_given_as_lists_is_converted(icub):
         0.0, icub.q0, np.zeros(icub.nv)
     )
     np.testing.assert_allclose(tau, expected, atol=1e-7 * np.abs(expected).max())
+
+
+def test_a_pickled_controller_rebuilds_its_kernel(icub):
+    """Pickling (e.g. to a worker process) and deep copies keep the configuration: the copy
+    runs the compiled tick and, from its first tick, computes what a new controller does."""
+    import copy
+    import pickle
+
+    reference = Sinusoid(amplitude=0.02, frequency=0.5, axis="y")
+    ctrl = momentum_balance(icub, TWO, "default", com_reference=reference)
+    q, v = icub.q0.copy(), np.zeros(icub.nv)
+    ctrl.compute(0.0, q, v)
+    for clone in (pickle.loads(pickle.dumps(ctrl)), copy.deepcopy(ctrl)):
+        assert clone.backend == "kernel" and clone._kernel is not ctrl._kernel
+        fresh = momentum_balance(icub, TWO, "default", com_reference=reference)
+        for t in (0.0, 0.001, 0.002):
+            np.testing.assert_allclose(clone.compute(t, q, v), fresh.compute(t, q, v), atol=1e-12)
+    # the original is untouched by its copies
+    assert ctrl.backend == "kernel" and ctrl.status.qp_status == "OK"

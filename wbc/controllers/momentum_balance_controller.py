@@ -247,8 +247,29 @@ class MomentumBalanceController:
         self.status = ControllerStatus(
             wrenches=np.zeros(6 * len(contacts)), joint_error=np.zeros(robot.na)
         )
-        self._kernel = self._make_kernel(backend, ki, posture_kd, wrench_constraints)
+        self._kernel_args = (backend, ki, posture_kd, wrench_constraints)
+        self._kernel = self._make_kernel(*self._kernel_args)
         self.backend = "python" if self._kernel is None else "kernel"
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle/copy support: the compiled kernel is rebuilt, not copied (see __setstate__)."""
+        state = self.__dict__.copy()
+        state["_kernel"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Rebuild the compiled kernel from the configuration.
+
+        A copy keeps the configuration, not the compiled tick's warm state: like a new
+        controller, its first tick starts the QP cold and the ``default`` law's postural
+        reference from the nominal posture. Where the kernels are not installed, ``"auto"``
+        falls back to the Python tick.
+        """
+        self.__dict__.update(state)
+        if state["backend"] == "kernel":
+            self._kernel = self._make_kernel(*self._kernel_args)
+            self._kernel_ticks = 0
+            self.backend = "python" if self._kernel is None else "kernel"
 
     def _make_kernel(
         self,
