@@ -251,15 +251,12 @@ namespace wbc
       qa_d_.setZero(na_);
       dqa_d_.setZero(na_);
       ddqa_d_.setZero(na_);
-      joints_q_.setZero(na_);
-      qj_desired_.setZero(na_);
       angular_map_.setZero(3, na_);
       kp_.setZero();
       ki_.setZero();
       posture_kp_.setZero(na_, na_);
       posture_kd_.setZero(na_, na_);
       rates_.setZero(nv_, 2);
-      last_tau_.setZero(na_);
       H_.setZero(n_, n_);
       g_.setZero(n_);
       b_.setZero(6);
@@ -290,9 +287,7 @@ namespace wbc
       if (q_desired.size() != nq_)
         throw std::invalid_argument("q_desired must have size nq");
       check_shape(angular_map, 3, na_, "angular map");
-      q_desired_ = q_desired;
-      qj_desired_ = q_desired.tail(na_);
-      qa_d_ = qj_desired_;
+      qa_d_ = q_desired.tail(na_);
       angular_map_ = angular_map;
       if (law_ == kDefault)
         reference_ = std::make_unique<PostureReference>(model_, q_desired, frame_ids_, 1);
@@ -325,7 +320,6 @@ namespace wbc
         upper_.push_back(u);
         rows += static_cast<int>(g.rows());
       }
-      n_wrench_rows_ = rows;
       limits_ = torque_limits.size() > 0;
       if (limits_ && torque_limits.size() != na_)
         throw std::invalid_argument("torque limits must have size na");
@@ -557,8 +551,6 @@ namespace wbc
         tau_.noalias() += phi * f_;
         if (!tau_.allFinite())
           code = kNonFinite;
-        else
-          last_tau_ = tau_;
       }
       write(out, start, t_dynamics, t_assembly, t_qp, solve_time, iterations, residual);
       return code;
@@ -611,11 +603,6 @@ namespace wbc
     std::string status_name() const
     {
       return status_name_;
-    }
-
-    int qp_max_iter() const
-    {
-      return max_iter_;
     }
 
     /// Change the iteration cap (resets the warm start).
@@ -738,7 +725,7 @@ namespace wbc
     Eigen::Matrix<double, 6, 1> gravity_wrench_, momentum_, error_, hdot_star_, b_;
     Eigen::Vector3d com_, x_d_ = Eigen::Vector3d::Zero();
     VectorXd zero_, Jdot_v_, h_, h_bar_, qe_, ve_, wq_, wv_, wa_, tmp_n_, feedback_, qa_d_, dqa_d_, ddqa_d_;
-    VectorXd joints_q_, qj_desired_, q_desired_, last_tau_, g_, f_, tau_, l_, u_;
+    VectorXd g_, f_, tau_, l_, u_;
     VectorXd torque_limits_, cx_;
     MatrixXd J_, M_, y_, jmjh_, lam_, base_rhs_, bar_, m_bar_, j_bar_, lw_, gram_, lam_pinv_;
     MatrixXd lam_rhs_, post_, phi_t0_, angular_map_, posture_kp_, posture_kd_;
@@ -751,7 +738,7 @@ namespace wbc
     std::unique_ptr<PostureReference> reference_;
     std::vector<MatrixXd> g_local_;
     std::vector<VectorXd> upper_;
-    int n_wrench_rows_ = 0, n_in_ = 0, max_iter_ = 300;
+    int n_in_ = 0, max_iter_ = 300;
     bool limits_ = false, qp_initialized_ = false;
     double regularization_ = 1e-5, eps_abs_ = 1e-9, tolerance_ = 1e-6;
     std::unique_ptr<proxsuite::proxqp::dense::QP<double>> qp_;

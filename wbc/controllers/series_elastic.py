@@ -134,7 +134,9 @@ class SeriesElasticController:
 
     def rigid_state(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The rigid robot's (q, ν) of the link side, shapes (rigid nq,), (rigid nv,)."""
-        q, v = self.robot.check_state(q, v)
+        return self._link_side(*self.robot.check_state(q, v))
+
+    def _link_side(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         q_r, v_r = q[self._iq], v[self._iv]
         q_r[self._pairs_q[:, 0]] += q[self._pairs_q[:, 1]]
         v_r[self._pairs_v[:, 0]] += v[self._pairs_v[:, 1]]
@@ -151,10 +153,10 @@ class SeriesElasticController:
         Raises:
             InvalidState: q or v of the wrong size or non-finite.
         """
-        q_r, v_r = self.rigid_state(q, v)
-        tau_rigid = self.controller.compute(t, q_r, v_r)
+        q, v = self.robot.check_state(q, v)
+        tau_rigid = self.controller.compute(t, *self._link_side(q, v))
         tau = tau_rigid[self._perm]
-        tau[self._motors] += self.motor_damping * np.asarray(v, dtype=float)[self._springs]
+        tau[self._motors] += self.motor_damping * v[self._springs]
         return tau
 
     def __repr__(self) -> str:
