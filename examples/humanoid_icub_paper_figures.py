@@ -9,12 +9,22 @@ from pathlib import Path
 from wbc.experiments.balance import BalanceSpec, run_balance
 
 FIGURES = {
-    # name: (contacts, amplitude [m], frequency [Hz], simulator, laws)
-    "fig1_one_foot_rest": ("left-foot", 0.0, 0.3, "rigid", ("classical", "default")),
-    "fig2_one_foot_sinusoid": ("left-foot", 0.05, 0.3, "rigid", ("classical", "default")),
-    "fig3_two_feet_rest": ("two-feet", 0.0, 0.35, "rigid", ("classical", "default")),
-    "fig4_two_feet_sinusoid": ("two-feet", 0.035, 0.35, "frictional", ("classical", "default")),
-    "fig5_lemma2_literal": ("left-foot", 0.005, 0.3, "rigid", ("lemma2", "default")),
+    # name: (contacts, amplitude [m], frequency [Hz], simulator, laws, perturbed start)
+    # fig1 starts exactly at the equilibrium: the classical law's unstable zero dynamics grow
+    # from round-off (‖q̃‖ ≈ 1e-11 rad) at Re λ ≈ 3.8 1/s and lose the robot after ≈ 6.5 s.
+    "fig1_one_foot_rest": ("left-foot", 0.0, 0.3, "rigid", ("classical", "default"), False),
+    "fig2_one_foot_sinusoid": ("left-foot", 0.05, 0.3, "rigid", ("classical", "default"), False),
+    # fig3: the classical law is marginal on two feet; a seeded start shows ‖q̃‖ not converging.
+    "fig3_two_feet_rest": ("two-feet", 0.0, 0.35, "rigid", ("classical", "default"), True),
+    "fig4_two_feet_sinusoid": (
+        "two-feet",
+        0.035,
+        0.35,
+        "frictional",
+        ("classical", "default"),
+        False,
+    ),
+    "fig5_lemma2_literal": ("left-foot", 0.005, 0.3, "rigid", ("lemma2", "default"), False),
 }
 
 
@@ -39,11 +49,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     names = args.only.split(",") if args.only else list(FIGURES)
     for name in names:
-        contacts, amplitude, frequency, sim, laws = FIGURES[name]
+        contacts, amplitude, frequency, sim, laws, perturbed = FIGURES[name]
         logs = {}
         for law in laws:
-            # At rest, a seeded perturbation of the joints shows the zero dynamics.
-            seed = args.seed if amplitude == 0 else None
+            seed = args.seed if perturbed else None
             spec = BalanceSpec(
                 contacts=contacts,
                 law=law,

@@ -5,7 +5,6 @@ beyond their tolerance fails loudly. Regenerate them deliberately with
 ``WBC_UPDATE_GOLDEN=1 pytest tests/controllers/test_stability_regression.py``.
 """
 
-import dataclasses
 import json
 import os
 from pathlib import Path
@@ -16,7 +15,6 @@ import pytest
 import wbc
 from wbc.analysis.linearization import RigidClosedLoop, linearize
 from wbc.controllers import momentum_balance
-from wbc.controllers.gains import resolve_gains
 from wbc.experiments.balance import BalanceSpec, run_balance
 from wbc.simulation import Simulator
 from wbc.tasks.feet_fixed import feet_fixed_momentum_map
@@ -57,18 +55,36 @@ def spectrum(robot, contacts, law, gains):
 
 
 # ---------------------------------------------------------------- linearization
-@pytest.mark.parametrize("gains", ["nava2016", "uniform"])
-def test_classical_law_has_three_marginal_eigenvalues(icub, gains):
+def _split_zeros(ev):
+    """The three eigenvalues nearest zero, and the others."""
+    order = np.argsort(np.abs(ev))
+    return ev[order[:3]], ev[order[3:]]
+
+
+@pytest.mark.parametrize("contacts", [LEFT, BOTH], ids=["one-foot", "two-feet"])
+def test_classical_law_with_uniform_gains_is_marginal(icub, contacts):
     """The classical law never feeds the angular-momentum integral back: three eigenvalues sit
-    at zero (the robot's orientation about the stance foot drifts freely); all others are
-    stable. (The issue expected a positive pair for nava2016; our model, checked against
-    simulation, gives the marginal triple instead: see the README's stability section.)"""
-    ev = spectrum(icub, LEFT, "classical", gains)
-    small = np.sort(np.abs(ev))[:3]
-    assert np.all(small < 1e-3)
-    rest = ev[np.argsort(np.abs(ev))[3:]]
+    at zero (the robot's orientation about the stance foot drifts freely); with uniform
+    postural stiffness all others are stable."""
+    zeros, rest = _split_zeros(spectrum(icub, contacts, "classical", "uniform"))
+    assert np.abs(zeros).max() < 1e-3
     assert rest.real.max() < -0.1
-    golden(f"classical_{gains}_one_foot_max_real_excluding_zeros", float(rest.real.max()))
+    key = "one_foot" if len(contacts) == 1 else "two_feet"
+    golden(f"classical_uniform_{key}_max_real_excluding_zeros", float(rest.real.max()))
+
+
+def test_classical_law_with_the_2016_gains_has_an_unstable_pair(icub):
+    """The paper's result: with the 2016 postural stiffnesses (non-uniform: the stance leg
+    stiffer), the classical law's zero dynamics have a complex pair in the right half-plane,
+    besides the three zero eigenvalues; every other eigenvalue is stable."""
+    zeros, rest = _split_zeros(spectrum(icub, LEFT, "classical", "nava2016"))
+    assert np.abs(zeros).max() < 1e-3
+    unstable = rest[rest.real > 0]
+    assert len(unstable) == 2 and unstable[0] == pytest.approx(np.conj(unstable[1]))
+    assert unstable[0].real > 1.0 and abs(unstable[0].imag) > 1.0
+    assert rest[rest.real <= 0].real.max() < -0.1
+    golden("classical_nava2016_one_foot_max_real", float(unstable[0].real), rel=0.02)
+    golden("classical_nava2016_one_foot_unstable_frequency", float(abs(unstable[0].imag)), 0.02)
 
 
 @pytest.mark.parametrize("contacts", [LEFT, BOTH], ids=["one-foot", "two-feet"])
@@ -115,43 +131,47 @@ def test_lemma2_perturbed_start_converges(icub, contacts):
 
 
 def test_classical_zero_dynamics_do_not_converge(icub):
-    """Classical law, one foot: the momentum error vanishes while the posture does not come
-    back (the marginal modes): the paper's point that H̃ → 0 does not imply q̃ → 0."""
-    q_err, h_err = _perturbed_run(icub, LEFT, "classical", "nava2016", 1e-4, 8.0)
+    """Classical law, uniform gains, one foot: the momentum error vanishes while the posture
+    does not come back (the marginal modes): H̃ → 0 does not imply q̃ → 0."""
+    q_err, h_err = _perturbed_run(icub, LEFT, "classical", "uniform", 1e-4, 8.0)
     assert h_err[-1] < 0.05 * h_err.max()
     assert q_err[-1000:].min() > 0.5 * q_err.max()
-    golden("classical_perturbed_one_foot_final_joint_error", float(q_err[-1]), 0.2)
+    golden("classical_uniform_perturbed_one_foot_final_joint_error", float(q_err[-1]), 0.2)
 
 
-def test_classical_law_with_less_postural_damping_has_unstable_zero_dynamics(icub):
-    """The paper's unstable zero dynamics, reproduced on this model with K_d^j = 0.1 (the 2016
-    preset's K_d^j = 0.5 keeps this model stable: the pair crosses into Re λ > 0 below
-    K_d^j ≈ 0.237). One foot, classical law, nava2016 stiffnesses: the linearization has a
-    complex pair with a positive real part; from a 1e-6 rad start, the joint error grows
-    exponentially at that rate (fitted on the envelope, one oscillation period per sample)
-    while the momentum error stays near zero: the motion lives in the zero dynamics."""
-    preset = resolve_gains(icub, "nava2016", LEFT)
-    gains = dataclasses.replace(
-        preset, posture_kd=0.1 * np.eye(icub.na), name="nava2016, K_d^j = 0.1"
-    )
-    ev = spectrum(icub, LEFT, "classical", gains)
+def test_classical_law_at_rest_shows_the_papers_unstable_zero_dynamics(icub):
+    """The paper's figure: classical law, 2016 gains, one foot, started exactly at the
+    equilibrium (no perturbation but round-off). The joint error grows exponentially at the
+    linearization's rate (fitted on the envelope, one oscillation period per sample) while the
+    momentum error stays near zero: the motion lives in the zero dynamics, until the robot is
+    lost. The run stops once ‖q̃‖ passes 1e-2 rad, where the linear range ends."""
+    ev = spectrum(icub, LEFT, "classical", "nava2016")
     lam = ev[np.argmax(ev.real)]
-    assert lam.real > 0.3 and abs(lam.imag) > 1.0
-    golden("classical_kd0.1_one_foot_max_real", float(lam.real), rel=0.02)
-    q_err, h_err = _perturbed_run(icub, LEFT, "classical", gains, 1e-6, 8.0)
-    window = round(2 * np.pi / abs(lam.imag) / 1e-3)
-    envelope = q_err[: len(q_err) // window * window].reshape(-1, window).max(axis=1)
-    t = (np.arange(len(envelope)) + 0.5) * window * 1e-3
-    late = slice(len(envelope) // 3, None)
-    rate = np.polyfit(t[late], np.log(envelope[late]), 1)[0]
+    controller = momentum_balance(icub, LEFT, "classical", gains="nava2016", welded=True)
+    sim = Simulator(
+        icub, contact_model="rigid", q0=controller.q_desired, contacts=LEFT, clip_torques=False
+    )
+    q_err, h_err = [], []
+    while sim.time < 12.0 and (not q_err or q_err[-1] < 1e-2):
+        sim.actuate(controller.compute(sim.time, sim.q, sim.v))
+        q_err.append(np.linalg.norm(controller.status.joint_error))
+        h_err.append(np.linalg.norm(controller.status.momentum_error))
+    q_e, h_e = np.array(q_err), np.array(h_err)
+    assert q_e[-1] >= 1e-2  # it does leave the equilibrium
+    window = round(2 * np.pi / abs(lam.imag) / sim.dt)
+    n = len(q_e) // window * window
+    envelope = q_e[:n].reshape(-1, window).max(axis=1)
+    h_envelope = h_e[:n].reshape(-1, window).max(axis=1)
+    t = (np.arange(len(envelope)) + 0.5) * window * sim.dt
+    grown = (envelope > 1e3 * envelope[0]) & (envelope < 1e-3)  # above the round-off floor
+    assert t[grown][-1] - t[grown][0] > 1.0
+    rate = np.polyfit(t[grown], np.log(envelope[grown]), 1)[0]
     assert rate == pytest.approx(lam.real, rel=0.05)
-    assert envelope[-1] > 20 * envelope[0]  # e^{8 Re λ} ≈ 170 once the stable modes died out
-    # H̃ = J_G q̇ would reach ‖J_G‖ ‖q̇‖ for a generic joint motion of this speed
-    controller = momentum_balance(icub, LEFT, "classical", gains=gains, welded=True)
+    # H̃ = J_G q̇ would reach ‖J_G‖ |λ| ‖q̃‖ for a generic joint motion of this size
     j_g = feet_fixed_momentum_map(icub, controller.q_desired, LEFT)
-    qdot_scale = abs(lam) * q_err.max()
-    assert h_err.max() < 1e-2 * np.linalg.norm(j_g, 2) * qdot_scale
-    golden("classical_kd0.1_one_foot_growth_rate", float(rate), rel=0.05)
+    generic = np.linalg.norm(j_g, 2) * abs(lam) * envelope[grown]
+    assert np.all(h_envelope[grown] < 1e-2 * generic)
+    golden("classical_nava2016_one_foot_growth_rate", float(rate), rel=0.05)
 
 
 # ---------------------------------------------------------------- CoM sinusoids

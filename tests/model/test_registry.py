@@ -98,19 +98,92 @@ def test_standing_configuration_soles_flat_and_com_inside(robot):
     assert com[2] > 0.3
 
 
+def _one_foot_residual(robot, q):
+    """Tasks of the one-foot configuration: left sole flat at z = 0, CoM over its centre."""
+    left = next(iter(robot.contacts.values()))
+    data, com = _sole_state(robot, q)
+    placement = data.oMf[left.frame_id]
+    centre = placement.act(left.center)
+    rot = placement.rotation
+    return np.array([rot[2, 0], rot[2, 1], placement.translation[2], *(com[:2] - centre[:2])])
+
+
 def test_one_foot_configuration(robot):
     left, right = list(robot.contacts.values())
+    spec = robot_spec(robot.name)
     data, com = _sole_state(robot, robot.q0_left_foot)
     pl, pr = data.oMf[left.frame_id], data.oMf[right.frame_id]
     np.testing.assert_allclose(
         (left.corners() @ pl.rotation.T + pl.translation)[:, 2], 0, atol=1e-6
     )
     lifted = right.corners() @ pr.rotation.T + pr.translation
-    np.testing.assert_allclose(lifted[:, 2], robot_spec(robot.name).swing_foot_lift, atol=1e-6)
+    if spec.one_foot_posture_deg:  # the swing foot is where the posture puts it, off the ground
+        assert lifted[:, 2].min() > 0.01
+    else:
+        np.testing.assert_allclose(lifted[:, 2], spec.swing_foot_lift, atol=1e-6)
     sole = left.corners() @ pl.rotation.T + pl.translation
     assert _inside_convex_polygon(com[:2], sole[:, :2])
     centre = pl.act(left.center)
     np.testing.assert_allclose(com[:2], centre[:2], atol=1e-6)
+
+
+def test_one_foot_configuration_is_the_closest_to_the_declared_posture():
+    """iCub's one-foot posture is declared (the paper's setup): the configuration is the
+    point of the task manifold nearest to it, so the offset to the declared posture is
+    orthogonal to every motion that keeps the tasks (null space of the task Jacobian, taken
+    by finite differences on the manifold)."""
+    robot = wbc.load_robot("icub", geometry=False)
+    model, q = robot.model, robot.q0_left_foot
+    posture = robot_spec("icub").one_foot_posture_deg
+    q_ref = robot.q0.copy()  # the loader's reference: the two-feet stance with the posture
+    for joint, angle in posture.items():
+        q_ref[model.joints[model.getJointId(joint)].idx_q] = np.deg2rad(angle)
+    eps = 1e-6
+    jac = np.column_stack(
+        [
+            (
+                _one_foot_residual(robot, pin.integrate(model, q, eps * e))
+                - _one_foot_residual(robot, pin.integrate(model, q, -eps * e))
+            )
+            / (2 * eps)
+            for e in np.eye(model.nv)
+        ]
+    )
+    _, sv, vt = np.linalg.svd(jac)
+    null = vt[np.sum(sv > 1e-9) :].T
+    offset = pin.difference(model, q, q_ref)
+    assert np.abs(offset[6:]).max() > np.deg2rad(2)  # the tasks did move the posture...
+    assert np.linalg.norm(null.T @ offset) < 1e-5 * np.linalg.norm(offset)  # ...along normals
+
+
+def test_one_foot_posture_that_grounds_the_swing_foot_is_refused():
+    robot = wbc.load_robot("icub", geometry=False)
+    straight = {"r_knee": 0.0, "r_hip_pitch": 0.0, "r_hip_roll": 0.0, "l_hip_roll": 0.0}
+    with pytest.raises(wbc.ConfigError, match="above the ground"):
+        build_robot(
+            robot.urdf,
+            name="icub",
+            floating_base=True,
+            contacts=robot_spec("icub").contacts,
+            locked_joints=robot_spec("icub").locked_joints,
+            srdf=robot_spec("icub").srdf_path,
+            standing_state="half_sitting",
+            package_dirs=robot.package_dirs,
+            geometry=False,
+            one_foot_posture=straight,
+        )
+    with pytest.raises(wbc.JointNotFound):
+        build_robot(
+            robot.urdf,
+            name="icub",
+            floating_base=True,
+            contacts=robot_spec("icub").contacts,
+            srdf=robot_spec("icub").srdf_path,
+            standing_state="half_sitting",
+            package_dirs=robot.package_dirs,
+            geometry=False,
+            one_foot_posture={"no_such_joint": 0.0},
+        )
 
 
 def _collada_vertices(path):
@@ -210,6 +283,22 @@ def test_registry_file_with_unknown_key(tmp_path, monkeypatch):
     monkeypatch.setattr(registry, "data_dir", lambda name: tmp_path)
     with pytest.raises(wbc.ConfigError, match="floting_base"):
         robot_spec("typo")
+
+
+@pytest.mark.parametrize(
+    "text,match",
+    [
+        ("swing_foot_lift = 0.03\n[one_foot_posture_deg]\nl_knee = -20.0\n", "not both"),
+        ('[one_foot_posture_deg]\nl_knee = "bent"\n', "one_foot_posture_deg"),
+    ],
+)
+def test_registry_one_foot_posture_is_validated(tmp_path, monkeypatch, text, match):
+    (tmp_path / "bad.toml").write_text('name = "bad"\nurdf = "x.urdf"\n' + text)
+    import wbc.model.registry as registry
+
+    monkeypatch.setattr(registry, "data_dir", lambda name: tmp_path)
+    with pytest.raises(wbc.ConfigError, match=match):
+        robot_spec("bad")
 
 
 def test_nan_state_is_rejected():

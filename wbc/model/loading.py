@@ -64,6 +64,7 @@ def load_robot(
         srdf=srdf,
         standing_state=spec.standing_state,
         swing_foot_lift=spec.swing_foot_lift,
+        one_foot_posture={j: np.deg2rad(a) for j, a in spec.one_foot_posture_deg.items()},
         package_dirs=spec.package_dirs,
         geometry=geometry,
         preload_springs=preload_springs,
@@ -84,6 +85,7 @@ def build_robot(
     standing_state: str = "",
     q_reference: np.ndarray | None = None,
     swing_foot_lift: float = 0.03,
+    one_foot_posture: Mapping[str, float] | None = None,
     package_dirs: Sequence[str] = (),
     geometry: bool = True,
     preload_springs: bool = False,
@@ -103,7 +105,12 @@ def build_robot(
         srdf: SRDF file with the reference configuration ``standing_state``.
         standing_state: Name of the SRDF group state, e.g. ``"half_sitting"``.
         q_reference: Reference configuration of the full model (instead of the SRDF).
-        swing_foot_lift: Height of the lifted foot in the one-foot configuration [m].
+        swing_foot_lift: Height of the lifted foot in the one-foot configuration [m], both
+            soles held flat (used when ``one_foot_posture`` is not given).
+        one_foot_posture: Reference posture of the one-foot configuration, joint name → angle
+            [rad]. The configuration on the first contact is then the one closest to it with
+            that sole flat and the CoM over its centre; the swing foot is left where the
+            posture puts it, and must clear the ground. Locked joints named here are ignored.
         package_dirs: Folders against which ``package://`` URIs resolve.
         geometry: Load visual and collision geometry.
         preload_springs: Deflect the elastic joints of the standing configurations so that
@@ -116,7 +123,8 @@ def build_robot(
     Raises:
         JointNotFound: A locked joint is not in the model.
         FrameNotFound: A contact frame is not in the model.
-        ConfigError: The URDF cannot be parsed or has joints wbc does not support.
+        ConfigError: The URDF cannot be parsed, has joints wbc does not support, or the
+            one-foot posture puts the swing foot into the ground.
     """
     try:
         if floating_base:
@@ -230,9 +238,17 @@ def build_robot(
         q0 = compute_standing_configuration(
             model, q_reference, feet, [0.0] * len(feet), list(range(len(feet))), frozen
         )
+        # the one-foot configuration: both soles flat (the swing one lifted), or a declared
+        # posture with the stance sole flat only
+        if one_foot_posture:
+            one_feet, one_heights = feet[:1], [0.0]
+        else:
+            one_feet, one_heights = feet[:2], [0.0, swing_foot_lift]
         if len(feet) == 2:
+            posture = {j: a for j, a in (one_foot_posture or {}).items() if j not in lock_names}
+            q_one = _with_posture(model, q0, posture, elastic_names)
             q0_left = compute_standing_configuration(
-                model, q0, feet, [0.0, swing_foot_lift], [0], frozen
+                model, q_one, one_feet, one_heights, [0], frozen
             )
         if elastic_joints and preload_springs:  # springs deflected to carry the load
             springs = [(e.idx_q, e.idx_v, e.stiffness, e.rest) for e in elastic_joints]
@@ -240,8 +256,10 @@ def build_robot(
             q0 = preload_elastic_joints(model, q0, springs, feet, [0.0] * len(feet), both, both)
             if q0_left is not None:
                 q0_left = preload_elastic_joints(
-                    model, q0_left, springs, feet, [0.0, swing_foot_lift], [0], [0]
+                    model, q0_left, springs, one_feet, one_heights, [0], [0]
                 )
+        if q0_left is not None and one_foot_posture:
+            _check_swing_clearance(model, q0_left, feet[1], name)
     robot = Robot(
         name=name,
         model=model,
@@ -261,6 +279,40 @@ def build_robot(
         contact_legs=dict(contact_legs or {}),
     )
     return robot
+
+
+def _with_posture(
+    model: pin.Model, q: np.ndarray, posture: Mapping[str, float], elastic: set[str]
+) -> np.ndarray:
+    """``q`` with the named joints set to the posture's angles [rad]."""
+    q = q.copy()
+    for joint, angle in posture.items():
+        if not model.existJointName(joint):
+            raise JointNotFound(joint, list(model.names)[1:])
+        if joint in elastic:
+            raise ConfigError(f"one-foot posture names the elastic joint {joint!r}")
+        jmodel = model.joints[model.getJointId(joint)]
+        if jmodel.nq != 1:
+            raise ConfigError(f"one-foot posture: joint {joint!r} has {jmodel.nq} coordinates")
+        q[jmodel.idx_q] = angle
+    return q
+
+
+def _check_swing_clearance(
+    model: pin.Model, q: np.ndarray, swing: ContactSurface, name: str, margin: float = 0.01
+) -> None:
+    """Refuse a one-foot configuration whose swing sole is less than ``margin`` [m] above z = 0."""
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    placement = data.oMf[swing.frame_id]
+    corners = placement.translation[:, None] + placement.rotation @ swing.corners().T
+    lowest = float(corners[2].min())
+    if lowest < margin:
+        raise ConfigError(
+            f"the one-foot posture puts {swing.name!r} {lowest * 1e3:.1f} mm above the ground "
+            f"(at least {margin * 1e3:.0f} mm needed): bend the swing leg more",
+            name,
+        )
 
 
 def _kept_configuration_indices(full: pin.Model, lock_ids: Sequence[int]) -> np.ndarray:

@@ -44,7 +44,11 @@ class RobotSpec:
         floating_base: Whether to add a free-flyer root joint.
         locked_joints: Joints locked at their standing value.
         contacts: Declared contact surfaces.
-        swing_foot_lift: Height of the lifted foot in the one-foot configuration [m].
+        swing_foot_lift: Height of the lifted foot in the one-foot configuration [m], with
+            both soles held flat (when no ``one_foot_posture_deg`` is declared).
+        one_foot_posture_deg: Reference posture of the one-foot configuration (standing on
+            the first contact), joint name → angle [deg]; joints not named keep their
+            two-feet standing values. The swing foot then goes where the posture puts it.
         gains: Gain presets declared for the robot (see :mod:`wbc.controllers.gains`).
         joint_groups: Named groups of joints used by the gain presets.
         contact_legs: The joint group (leg) that carries each contact.
@@ -60,6 +64,7 @@ class RobotSpec:
     locked_joints: tuple[str, ...]
     contacts: tuple[ContactSpec, ...]
     swing_foot_lift: float = 0.03
+    one_foot_posture_deg: dict[str, float] = field(default_factory=dict, hash=False, compare=False)
     gains: dict[str, Any] = field(default_factory=dict, hash=False, compare=False)
     joint_groups: dict[str, tuple[str, ...]] = field(
         default_factory=dict, hash=False, compare=False
@@ -101,6 +106,7 @@ _KEYS = {
     "locked_joints",
     "contacts",
     "swing_foot_lift",
+    "one_foot_posture_deg",
     "gains",
     "joint_groups",
     "contact_legs",
@@ -152,6 +158,18 @@ def robot_spec(name: str) -> RobotSpec:
             )
         except (KeyError, IndexError, TypeError, ValueError) as err:
             raise ConfigError(f"contact {cname!r}: {err!r}", str(path)) from err
+    if "one_foot_posture_deg" in raw and "swing_foot_lift" in raw:
+        raise ConfigError(
+            "declare either one_foot_posture_deg (the swing foot goes where the posture puts "
+            "it) or swing_foot_lift (both soles flat), not both",
+            str(path),
+        )
+    try:
+        one_foot = {str(k): float(v) for k, v in raw.get("one_foot_posture_deg", {}).items()}
+    except (AttributeError, TypeError, ValueError) as err:
+        raise ConfigError(
+            f"one_foot_posture_deg: {err!r} (joint = angle [deg])", str(path)
+        ) from err
     try:
         return RobotSpec(
             name=str(raw.get("name", name)),
@@ -163,6 +181,7 @@ def robot_spec(name: str) -> RobotSpec:
             locked_joints=tuple(str(j) for j in raw.get("locked_joints", ())),
             contacts=tuple(contacts),
             swing_foot_lift=float(raw.get("swing_foot_lift", 0.03)),
+            one_foot_posture_deg=one_foot,
             gains=dict(raw.get("gains", {})),
             joint_groups={k: tuple(v) for k, v in raw.get("joint_groups", {}).items()},
             contact_legs={str(k): str(v) for k, v in raw.get("contact_legs", {}).items()},
