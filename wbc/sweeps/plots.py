@@ -52,13 +52,18 @@ def plot_sweep(
             )
         for key, pts in groups.items():
             pts.sort(key=lambda p: p[0])
-            ax.plot(
+            (line,) = ax.plot(
                 [p[0] for p in pts],
                 [float("nan") if p[1] is None else p[1] for p in pts],
                 "o-",
                 label=_label(by, key),
             )
-        ax.set_ylabel(f"largest bounded {param}")
+            none = [p[0] for p in pts if p[1] is None]  # no value bounded: a cross on zero
+            if none:
+                ax.plot(none, [0.0] * len(none), "x", ms=10, color=line.get_color())
+        top = ax.get_ylim()[1]
+        ax.set_ylim(-0.05 * top, top)  # room for the crosses on zero
+        ax.set_ylabel(f"largest bounded {param} (×: none)")
     else:
         x, y = plot.x or "run", plot.y
         series: dict[tuple[Any, ...], list[Mapping[str, Any]]] = {}
