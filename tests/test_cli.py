@@ -50,6 +50,18 @@ def test_stability_json(tmp_path):
     assert result["max_real"] < 0
 
 
+def test_stability_json_of_the_readme_command_has_the_unstable_pair(tmp_path):
+    """The README's command: classical law, 2016 gains, one foot (23 joints, 46 states)."""
+    out = tmp_path / "classical.json"
+    argv = ["stability", "--contacts", "left-foot", "--law", "classical", "--gains", "nava2016"]
+    assert main([*argv, "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert result["n_states"] == 46
+    unstable = [complex(re, im) for re, im in result["eigenvalues"] if re > 1e-3]  # not the zeros
+    assert len(unstable) == 2 and unstable[0] == pytest.approx(unstable[1].conjugate())
+    assert result["max_real"] == pytest.approx(unstable[0].real)
+
+
 @pytest.mark.parametrize(
     "argv, message",
     [

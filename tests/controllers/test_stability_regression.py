@@ -119,15 +119,17 @@ def _perturbed_run(robot, contacts, law, gains, scale, duration, seed=3):
 
 
 @pytest.mark.parametrize("contacts", [LEFT, BOTH], ids=["one-foot", "two-feet"])
-def test_lemma2_perturbed_start_converges(icub, contacts):
+@pytest.mark.parametrize("gains", ["nava2016", "uniform"])
+def test_lemma2_perturbed_start_converges(icub, contacts, gains):
     """A 1e-4 rad start converges, slowly: the postural modes decay as exp(−K̂_d t / 2) with
-    the preset's K̂_d = 0.5 1/s, after a transient growth (×30–60 in the Euclidean joint norm:
+    the preset's K̂_d = 0.5 1/s, after a transient growth (×4–32 in the Euclidean joint norm:
     the M̄_j-weighted posture is soft on light joints). Larger starts (1e-2 rad) leave the
     linear range during that transient and diverge."""
-    q_err, h_err = _perturbed_run(icub, contacts, "lemma2", "nava2016", 1e-4, 8.0)
+    q_err, h_err = _perturbed_run(icub, contacts, "lemma2", gains, 1e-4, 8.0)
     assert q_err[-1000:].max() < 0.6 * q_err.max()
     assert h_err[-1] < 0.1 * h_err.max()
-    golden(f"lemma2_perturbed_{len(contacts)}_feet_final_joint_error", float(q_err[-1]), 0.2)
+    key = f"lemma2_{gains}_perturbed_{len(contacts)}_feet_final_joint_error"
+    golden(key, float(q_err[-1]), 0.2)
 
 
 def test_classical_zero_dynamics_do_not_converge(icub):
