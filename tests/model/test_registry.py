@@ -159,7 +159,7 @@ def test_one_foot_configuration_is_the_closest_to_the_declared_posture():
 def test_one_foot_posture_that_grounds_the_swing_foot_is_refused():
     robot = wbc.load_robot("icub", geometry=False)
     straight = {"r_knee": 0.0, "r_hip_pitch": 0.0, "r_hip_roll": 0.0, "l_hip_roll": 0.0}
-    with pytest.raises(wbc.ConfigError, match="above the ground"):
+    with pytest.raises(wbc.ConfigError, match="lowest corner of 'r_sole'"):
         build_robot(
             robot.urdf,
             name="icub",
@@ -290,6 +290,7 @@ def test_registry_file_with_unknown_key(tmp_path, monkeypatch):
     [
         ("swing_foot_lift = 0.03\n[one_foot_posture_deg]\nl_knee = -20.0\n", "not both"),
         ('[one_foot_posture_deg]\nl_knee = "bent"\n', "one_foot_posture_deg"),
+        ("[one_foot_posture_deg]\nl_knee = nan\n", "non-finite"),
     ],
 )
 def test_registry_one_foot_posture_is_validated(tmp_path, monkeypatch, text, match):

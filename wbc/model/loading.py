@@ -294,6 +294,8 @@ def _with_posture(
         jmodel = model.joints[model.getJointId(joint)]
         if jmodel.nq != 1:
             raise ConfigError(f"one-foot posture: joint {joint!r} has {jmodel.nq} coordinates")
+        if not np.isfinite(angle):
+            raise ConfigError(f"one-foot posture: joint {joint!r} has angle {angle!r}")
         q[jmodel.idx_q] = angle
     return q
 
@@ -309,8 +311,9 @@ def _check_swing_clearance(
     lowest = float(corners[2].min())
     if lowest < margin:
         raise ConfigError(
-            f"the one-foot posture puts {swing.name!r} {lowest * 1e3:.1f} mm above the ground "
-            f"(at least {margin * 1e3:.0f} mm needed): bend the swing leg more",
+            f"the one-foot posture puts the lowest corner of {swing.name!r} at "
+            f"z = {lowest * 1e3:.1f} mm (at least {margin * 1e3:.0f} mm above the ground "
+            "needed): bend the swing leg more",
             name,
         )
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -170,6 +171,9 @@ def robot_spec(name: str) -> RobotSpec:
         raise ConfigError(
             f"one_foot_posture_deg: {err!r} (joint = angle [deg])", str(path)
         ) from err
+    bad_angles = sorted(j for j, a in one_foot.items() if not math.isfinite(a))
+    if bad_angles:
+        raise ConfigError(f"one_foot_posture_deg: non-finite angles for {bad_angles}", str(path))
     try:
         return RobotSpec(
             name=str(raw.get("name", name)),
