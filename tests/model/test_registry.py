@@ -156,33 +156,32 @@ def test_one_foot_configuration_is_the_closest_to_the_declared_posture():
     assert np.linalg.norm(null.T @ offset) < 1e-5 * np.linalg.norm(offset)  # ...along normals
 
 
-def test_one_foot_posture_that_grounds_the_swing_foot_is_refused():
-    robot = wbc.load_robot("icub", geometry=False)
-    straight = {"r_knee": 0.0, "r_hip_pitch": 0.0, "r_hip_roll": 0.0, "l_hip_roll": 0.0}
-    with pytest.raises(wbc.ConfigError, match="lowest corner of 'r_sole'"):
+@pytest.mark.parametrize(
+    "posture, error, match",
+    [
+        (  # a straight swing leg under an upright pelvis
+            {"r_knee": 0.0, "r_hip_pitch": 0.0, "r_hip_roll": 0.0, "l_hip_roll": 0.0},
+            wbc.ConfigError,
+            "lowest corner of 'r_sole'",
+        ),
+        ({"no_such_joint": 0.0}, wbc.JointNotFound, "no_such_joint"),
+        ({"r_knee": float("nan")}, wbc.ConfigError, "r_knee"),
+    ],
+)
+def test_bad_one_foot_posture_is_refused(posture, error, match):
+    spec = robot_spec("icub")
+    with pytest.raises(error, match=match):
         build_robot(
-            robot.urdf,
+            spec.urdf_path.read_text(),
             name="icub",
             floating_base=True,
-            contacts=robot_spec("icub").contacts,
-            locked_joints=robot_spec("icub").locked_joints,
-            srdf=robot_spec("icub").srdf_path,
-            standing_state="half_sitting",
-            package_dirs=robot.package_dirs,
+            contacts=spec.contacts,
+            locked_joints=spec.locked_joints,
+            srdf=spec.srdf_path,
+            standing_state=spec.standing_state,
+            package_dirs=spec.package_dirs,
             geometry=False,
-            one_foot_posture=straight,
-        )
-    with pytest.raises(wbc.JointNotFound):
-        build_robot(
-            robot.urdf,
-            name="icub",
-            floating_base=True,
-            contacts=robot_spec("icub").contacts,
-            srdf=robot_spec("icub").srdf_path,
-            standing_state="half_sitting",
-            package_dirs=robot.package_dirs,
-            geometry=False,
-            one_foot_posture={"no_such_joint": 0.0},
+            one_foot_posture=posture,
         )
 
 
