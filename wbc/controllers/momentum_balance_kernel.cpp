@@ -48,6 +48,14 @@ namespace wbc
   constexpr double kInfinity = 1e20;     // wbc.qp.problem.INFINITY
   constexpr pinocchio::ReferenceFrame kLWA = pinocchio::LOCAL_WORLD_ALIGNED;
 
+  /// Pinocchio's library (libpinocchio_default) holds most algorithms explicitly instantiated
+  /// for Eigen::Ref<const VectorXd> arguments: passing exactly that type links to them instead
+  /// of instantiating them (for every joint type) in this translation unit.
+  inline Eigen::Ref<const VectorXd> cref(const VectorXd & x)
+  {
+    return Eigen::Ref<const VectorXd>(x);
+  }
+
   enum Law
   {
     kClassical = 0,
@@ -119,7 +127,7 @@ namespace wbc
     {
       const Model & m = *model;
       const int rows = static_cast<int>(err.size());
-      jac.bottomRows<3>() = pinocchio::jacobianCenterOfMass(m, data, q, false);
+      jac.bottomRows<3>() = pinocchio::jacobianCenterOfMass(m, data, cref(q), false);
       pinocchio::updateFramePlacements(m, data);
       for (size_t k = 0; k < frame_ids.size(); ++k)
       {
@@ -391,7 +399,7 @@ namespace wbc
         qa_d_ = q_d.tail(na_);
         dqa_d_ = reference_->velocity.tail(na_);
         ddqa_d_ = reference_->acceleration.tail(na_);
-        const auto & ag = pinocchio::computeCentroidalMap(model_, ref_data_, q_d);
+        const auto & ag = pinocchio::computeCentroidalMap(model_, ref_data_, cref(q_d));
         rates_.col(0) = reference_->velocity;
         rates_.col(1) = reference_->acceleration;
         Eigen::Matrix<double, 3, 2> angular = ag.bottomRows<3>() * rates_;
@@ -628,9 +636,9 @@ namespace wbc
 
     void update_state(const VectorXd & q, const VectorXd & v)
     {
-      pinocchio::computeAllTerms(model_, data_, q, v);
+      pinocchio::computeAllTerms(model_, data_, cref(q), cref(v));
       // classical accelerations need a(q, v, 0): a second kinematic pass
-      pinocchio::forwardKinematics(model_, data_, q, v, zero_);
+      pinocchio::forwardKinematics(model_, data_, cref(q), cref(v), cref(zero_));
       pinocchio::updateFramePlacements(model_, data_);
       M_ = data_.M;
       M_.triangularView<Eigen::StrictlyLower>() = M_.transpose();

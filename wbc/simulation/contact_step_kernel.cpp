@@ -59,6 +59,14 @@ namespace wbc_kernels
   typedef Eigen::Ref<Eigen::VectorXd> RefVectorXd;
   typedef const Eigen::Ref<const Eigen::VectorXd> & ConstRefVectorXd;
 
+  /// Pinocchio's library (libpinocchio_default) holds its algorithms explicitly instantiated
+  /// for Eigen::Ref<const VectorXd> arguments: passing exactly that type links to them instead
+  /// of instantiating them (every joint type, both conventions) in this translation unit.
+  inline Eigen::Ref<const Eigen::VectorXd> cref(const Eigen::VectorXd & x)
+  {
+    return Eigen::Ref<const Eigen::VectorXd>(x);
+  }
+
   typedef pinocchio::ConstraintModel ConstraintModel;
   typedef pinocchio::ConstraintData ConstraintData;
   typedef std::vector<ConstraintModel> ConstraintModelVector;
@@ -487,7 +495,7 @@ namespace wbc_kernels
       if (m_kind == NONE)
       {
         // NoContact.step: v + h ABA(q, v, tau)
-        pinocchio::aba(m_model, m_data, q, v, tau);
+        pinocchio::aba(m_model, m_data, cref(q), cref(v), cref(tau));
         v_next = v + m_h * m_data.ddq;
         m_iterations = 0;
       }
@@ -514,9 +522,9 @@ namespace wbc_kernels
       // FrictionalContact.step
       tick();
       // 1. free velocity v_f = v + h M^-1 (tau - nle)
-      pinocchio::crba(m_model, m_data, q, pinocchio::Convention::WORLD);
+      pinocchio::crba(m_model, m_data, cref(q), pinocchio::Convention::WORLD);
       pinocchio::cholesky::decompose(m_model, m_data);
-      pinocchio::nonLinearEffects(m_model, m_data, q, v);
+      pinocchio::nonLinearEffects(m_model, m_data, cref(q), cref(v));
       m_tmp = tau - m_data.nle;
       pinocchio::cholesky::solve(m_model, m_data, m_tmp);
       v_next = v + m_h * m_tmp; // v_free
