@@ -240,9 +240,20 @@ def test_optimized_lift_meets_its_constraints(robot, kin, optimization) -> None:
         assert prof.final_velocity == pytest.approx(0.0, abs=1e-12)
         assert prof.velocity0 == 0.0
         assert np.all(np.diff(prof.breakpoints) > 0)
-    t = np.linspace(0.0, traj.duration, 6001)
+    # The joint limits hold along the whole lift, not only at the optimizer's samples: checked
+    # on a dense grid (20001 times, 75 µs apart, none of them an optimizer sample) and at
+    # the breakpoints and the stationary points of Y and y. The optimizer tightens every limit by
+    # its tolerance (1e-6) and stops only below that violation, so the limits hold exactly;
+    # the 1e-12 rad allowed here is the rounding of the inverse kinematics (arccos next to the
+    # knee stop amplifies 1e-16 in its argument by 1/sin(0.1) ≈ 10).
+    assert optimization.success, optimization.message
+    t = np.linspace(0.0, traj.duration, 20001)
+    stationary = traj.body.stationary_times(), traj.load.stationary_times()
+    q_extra, _, _ = traj.joint_motion(np.concatenate([traj.breakpoints(), *stationary]))
     q, v, a = traj.joint_motion(t)
-    assert np.all(q >= kin.lower - 1e-6) and np.all(q <= kin.upper + 1e-6)
+    for qs in (q, q_extra):
+        assert np.all(qs >= kin.lower - 1e-12), (qs.min(axis=0) - kin.lower).tolist()
+        assert np.all(qs <= kin.upper + 1e-12), (kin.upper - qs.max(axis=0)).tolist()
     tau = compute_joint_torques(robot, q, v, a)
     assert np.all(np.abs(tau) <= robot.torque_limits * 1.001)
     # forward kinematics at T puts the load on target
