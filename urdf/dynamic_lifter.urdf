@@ -11,112 +11,126 @@
 <robot name="dynamic_lifter">
   <link name="foot">
     <visual>
-      <origin xyz="0.05 0 -0.01" rpy="0 0 0"/>
-      <geometry><box size="0.30 0.20 0.02"/></geometry>
+      <geometry>
+        <box size="0.3 0.2 0.02" />
+      </geometry>
+      <origin xyz="0.05 0.0 -0.01" rpy="0.0 0.0 0.0" />
+    </visual>
+  </link>
+  <link name="shank">
+    <inertial>
+      <origin xyz="0.0 0.0 0.2" rpy="0.0 0.0 0.0" />
+      <mass value="2.0" />
+      <inertia ixx="0.0266666666667" ixy="0.0" ixz="0.0" iyy="0.0266666666667" iyz="0.0" izz="0.0002" />
+    </inertial>
+    <visual>
+      <geometry>
+        <box size="0.06 0.06 0.4" />
+      </geometry>
+      <origin xyz="0.0 0.0 0.2" rpy="0.0 0.0 0.0" />
+    </visual>
+  </link>
+  <link name="thigh">
+    <inertial>
+      <origin xyz="0.0 0.0 0.2" rpy="0.0 0.0 0.0" />
+      <mass value="2.0" />
+      <inertia ixx="0.0266666666667" ixy="0.0" ixz="0.0" iyy="0.0266666666667" iyz="0.0" izz="0.0002" />
+    </inertial>
+    <visual>
+      <geometry>
+        <box size="0.07 0.07 0.4" />
+      </geometry>
+      <origin xyz="0.0 0.0 0.2" rpy="0.0 0.0 0.0" />
+    </visual>
+  </link>
+  <link name="body">
+    <inertial>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
+      <mass value="30.0" />
+      <inertia ixx="0.12" ixy="0.0" ixz="0.0" iyy="0.12" iyz="0.0" izz="0.12" />
+    </inertial>
+    <visual>
+      <geometry>
+        <box size="0.2 0.3 0.7" />
+      </geometry>
+      <origin xyz="0.0 0.0 0.25" rpy="0.0 0.0 0.0" />
+    </visual>
+  </link>
+  <link name="upper_arm">
+    <inertial>
+      <origin xyz="0.0 0.0 -0.15" rpy="0.0 0.0 0.0" />
+      <mass value="2.0" />
+      <inertia ixx="0.015" ixy="0.0" ixz="0.0" iyy="0.015" iyz="0.0" izz="0.0002" />
+    </inertial>
+    <visual>
+      <geometry>
+        <box size="0.05 0.05 0.3" />
+      </geometry>
+      <origin xyz="0.0 0.0 -0.15" rpy="0.0 0.0 0.0" />
+    </visual>
+  </link>
+  <link name="forearm">
+    <inertial>
+      <origin xyz="0.0 0.0 -0.15" rpy="0.0 0.0 0.0" />
+      <mass value="2.0" />
+      <inertia ixx="0.015" ixy="0.0" ixz="0.0" iyy="0.015" iyz="0.0" izz="0.0002" />
+    </inertial>
+    <visual>
+      <geometry>
+        <box size="0.04 0.04 0.3" />
+      </geometry>
+      <origin xyz="0.0 0.0 -0.15" rpy="0.0 0.0 0.0" />
+    </visual>
+  </link>
+  <link name="load">
+    <inertial>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
+      <mass value="20.0" />
+      <inertia ixx="0.02" ixy="0.0" ixz="0.0" iyy="0.02" iyz="0.0" izz="0.02" />
+    </inertial>
+    <visual>
+      <geometry>
+        <sphere radius="0.05" />
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
     </visual>
   </link>
   <joint name="ankle" type="revolute">
-    <parent link="foot"/>
-    <child link="shank"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-0.5" upper="1.5" effort="400" velocity="10"/>
+    <parent link="foot" />
+    <child link="shank" />
+    <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
+    <axis xyz="0.0 1.0 0.0" />
+    <limit effort="400.0" velocity="10.0" lower="-0.5" upper="1.5" />
   </joint>
-  <link name="shank">
-    <inertial>
-      <origin xyz="0 0 0.2" rpy="0 0 0"/>
-      <mass value="2"/>
-      <inertia ixx="0.02666666667" ixy="0" ixz="0" iyy="0.02666666667" iyz="0" izz="0.0002"/>
-    </inertial>
-    <visual>
-      <origin xyz="0 0 0.2" rpy="0 0 0"/>
-      <geometry><box size="0.06 0.06 0.4"/></geometry>
-    </visual>
-  </link>
   <joint name="knee" type="revolute">
-    <parent link="shank"/>
-    <child link="thigh"/>
-    <origin xyz="0 0 0.4" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-2.6" upper="-0.1" effort="400" velocity="10"/>
+    <parent link="shank" />
+    <child link="thigh" />
+    <origin xyz="0.0 0.0 0.4" rpy="0.0 0.0 0.0" />
+    <axis xyz="0.0 1.0 0.0" />
+    <limit effort="400.0" velocity="10.0" lower="-2.6" upper="-0.1" />
   </joint>
-  <link name="thigh">
-    <inertial>
-      <origin xyz="0 0 0.2" rpy="0 0 0"/>
-      <mass value="2"/>
-      <inertia ixx="0.02666666667" ixy="0" ixz="0" iyy="0.02666666667" iyz="0" izz="0.0002"/>
-    </inertial>
-    <visual>
-      <origin xyz="0 0 0.2" rpy="0 0 0"/>
-      <geometry><box size="0.07 0.07 0.4"/></geometry>
-    </visual>
-  </link>
   <joint name="hip" type="fixed">
-    <parent link="thigh"/>
-    <child link="body"/>
-    <origin xyz="0 0 0.4" rpy="0 0 0"/>
+    <parent link="thigh" />
+    <child link="body" />
+    <origin xyz="0.0 0.0 0.4" rpy="0.0 0.0 0.0" />
   </joint>
-  <link name="body">
-    <inertial>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="30"/>
-      <inertia ixx="0.12" ixy="0" ixz="0" iyy="0.12" iyz="0" izz="0.12"/>
-    </inertial>
-    <visual>
-      <origin xyz="0 0 0.25" rpy="0 0 0"/>
-      <geometry><box size="0.20 0.30 0.7"/></geometry>
-    </visual>
-  </link>
   <joint name="shoulder" type="revolute">
-    <parent link="body"/>
-    <child link="upper_arm"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-1.5" upper="2.5" effort="200" velocity="10"/>
+    <parent link="body" />
+    <child link="upper_arm" />
+    <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
+    <axis xyz="0.0 1.0 0.0" />
+    <limit effort="200.0" velocity="10.0" lower="-1.5" upper="2.5" />
   </joint>
-  <link name="upper_arm">
-    <inertial>
-      <origin xyz="0 0 -0.15" rpy="0 0 0"/>
-      <mass value="2"/>
-      <inertia ixx="0.015" ixy="0" ixz="0" iyy="0.015" iyz="0" izz="0.0002"/>
-    </inertial>
-    <visual>
-      <origin xyz="0 0 -0.15" rpy="0 0 0"/>
-      <geometry><box size="0.05 0.05 0.3"/></geometry>
-    </visual>
-  </link>
   <joint name="elbow" type="revolute">
-    <parent link="upper_arm"/>
-    <child link="forearm"/>
-    <origin xyz="0 0 -0.3" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="0.2" upper="2.9" effort="200" velocity="10"/>
+    <parent link="upper_arm" />
+    <child link="forearm" />
+    <origin xyz="0.0 0.0 -0.3" rpy="0.0 0.0 0.0" />
+    <axis xyz="0.0 1.0 0.0" />
+    <limit effort="200.0" velocity="10.0" lower="0.2" upper="2.9" />
   </joint>
-  <link name="forearm">
-    <inertial>
-      <origin xyz="0 0 -0.15" rpy="0 0 0"/>
-      <mass value="2"/>
-      <inertia ixx="0.015" ixy="0" ixz="0" iyy="0.015" iyz="0" izz="0.0002"/>
-    </inertial>
-    <visual>
-      <origin xyz="0 0 -0.15" rpy="0 0 0"/>
-      <geometry><box size="0.04 0.04 0.3"/></geometry>
-    </visual>
-  </link>
   <joint name="hand" type="fixed">
-    <parent link="forearm"/>
-    <child link="load"/>
-    <origin xyz="0 0 -0.3" rpy="0 0 0"/>
+    <parent link="forearm" />
+    <child link="load" />
+    <origin xyz="0.0 0.0 -0.3" rpy="0.0 0.0 0.0" />
   </joint>
-  <link name="load">
-    <inertial>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="20"/>
-      <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/>
-    </inertial>
-    <visual>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><sphere radius="0.05"/></geometry>
-    </visual>
-  </link>
 </robot>

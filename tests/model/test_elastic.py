@@ -23,6 +23,7 @@ from wbc.model.elastic import (
     read_annotations,
     write_annotations,
 )
+from wbc.model.urdf import urdf_differences
 from wbc.resources import urdf_path
 
 L, EI, RHO_A = 1.0, 2.0, 0.5
@@ -113,7 +114,20 @@ def test_flexible_arm_round_trip() -> None:
 
 
 def test_shipped_flexible_arm_is_the_generated_one() -> None:
-    assert urdf_path("flexible_arm.urdf").read_text() == flexible_arm_urdf()
+    """The shipped file is what the generator writes here, number by number.
+
+    Its damping goes through an eigen-decomposition (the first mode's rate), whose last bits
+    differ between machines (…74259 here, …74227 elsewhere). The generator writes 12
+    significant digits, so such a difference changes the text only when the value lies within
+    a few ulps of a rounding boundary, and then by one unit of the 12th digit: the numbers are
+    compared parsed, at COMPARISON_RTOL = 2e-11 (two such units), which a change of the model
+    itself (a mass, a length, a stiffness: all far above 1e-11) still fails.
+    """
+    shipped = urdf_path("flexible_arm.urdf").read_text()
+    assert urdf_differences(shipped, flexible_arm_urdf()) == []
+    # and the comparison sees a last-digit change of the model, beyond the rounding
+    nudged = flexible_arm_urdf(damping_ratio=0.01 * (1 + 1e-9))
+    assert any("damping" in line for line in urdf_differences(shipped, nudged))
 
 
 def test_cantilever_with_two_axes_and_torsion_round_trip() -> None:

@@ -13,6 +13,7 @@ import pytest
 import wbc
 from wbc.exceptions import ConfigError, InvalidGain, InvalidParameter, WbcError
 from wbc.model.loading import build_robot
+from wbc.model.urdf import urdf_differences
 from wbc.planning import (
     ComputedTorqueTracker,
     LifterKinematics,
@@ -54,7 +55,8 @@ def optimization(robot: wbc.Robot):
 
 # --------------------------------------------------------------------------- model
 def test_shipped_urdf_is_the_generator_default() -> None:
-    assert urdf_path(URDF_FILENAME).read_text() == lifter_urdf()
+    """Compared as parsed values, not text (see test_shipped_flexible_arm_is_the_generated_one)."""
+    assert urdf_differences(urdf_path(URDF_FILENAME).read_text(), lifter_urdf()) == []
 
 
 @pytest.mark.parametrize("load_mass", [5.0, 20.0, 35.0])
@@ -76,7 +78,8 @@ def test_masses_and_structure(load_mass: float) -> None:
 
 
 def test_kinematics_rejects_other_robots() -> None:
-    bad = lifter_urdf().replace('<axis xyz="0 1 0"/>', '<axis xyz="1 0 0"/>')
+    bad = lifter_urdf().replace('<axis xyz="0.0 1.0 0.0" />', '<axis xyz="1 0 0"/>')
+    assert bad != lifter_urdf()
     with pytest.raises(ConfigError):
         LifterKinematics.from_robot(build_robot(bad, name="x", floating_base=False))
 

@@ -10,10 +10,11 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ConfigError, FrameNotFound, JointNotFound, ResourceNotFound
-from . import elastic as elastic_mod
+from .annotations import read_annotations
 from .registry import ContactSpec, robot_spec
 from .robot import ContactSurface, ElasticJoint, Robot
 from .standing import compute_standing_configuration, preload_elastic_joints
+from .urdf import edit_urdf
 
 
 def load_robot(
@@ -51,7 +52,7 @@ def load_robot(
         raise ResourceNotFound(urdf_file, f"declared by {spec.file}")
     xml = urdf_file.read_text()
     if elastic:
-        xml = elastic_mod.add_elasticity(xml, elastic)
+        xml = edit_urdf(xml, elastic)
     srdf = spec.srdf_path
     if srdf is not None and not srdf.is_file():
         raise ResourceNotFound(srdf, f"declared by {spec.file}")
@@ -171,7 +172,7 @@ def build_robot(
             model = pin.buildReducedModel(full, lock_ids, q_reference)
         q_reference = q_reference[_kept_configuration_indices(full, lock_ids)]
 
-    annotations = elastic_mod.read_annotations(urdf)
+    annotations = read_annotations(urdf)
     elastic_joints = []
     for joint, params in annotations.items():
         if joint in lock_names:

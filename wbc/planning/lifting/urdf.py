@@ -1,38 +1,70 @@
-"""URDF of the dynamic lifter (written with yourdfpy, like every URDF wbc writes)."""
+"""URDF of the dynamic lifter, written with yourdfpy like every URDF wbc writes."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
-from ...exceptions import (
-    require_positive,
-)
+import numpy as np
+
+from ...exceptions import require_positive
+from ...model.urdf import transform, write_urdf
 from .dimensions import LifterDimensions
 
+_Y = np.array([0.0, 1.0, 0.0])
 
-def _rod_inertia(mass: float, length: float, along_z: float) -> str:
+
+def _box(size: Sequence[float], z: float = 0.0, x: float = 0.0) -> list:
+    import yourdfpy
+
+    geometry = yourdfpy.Geometry(box=yourdfpy.Box(size=np.array(size, dtype=float)))
+    return [yourdfpy.Visual(origin=transform([x, 0.0, z]), geometry=geometry)]
+
+
+def _inertial(mass: float, z: float, diagonal: Sequence[float]) -> object:
+    import yourdfpy
+
+    return yourdfpy.Inertial(
+        origin=transform([0.0, 0.0, z]), mass=float(mass), inertia=np.diag(diagonal)
+    )
+
+
+def _rod(name: str, mass: float, length: float, sign: float, width: float) -> object:
+    """A uniform rod along ±z of its joint frame (axial inertia 1e-4 m², keeps M definite)."""
+    import yourdfpy
+
     i_xx = mass * length**2 / 12.0
-    i_zz = 1e-4 * mass
-    return (
-        f'      <origin xyz="0 0 {_num(along_z * length / 2)}" rpy="0 0 0"/>\n'
-        f'      <mass value="{_num(mass)}"/>\n'
-        f'      <inertia ixx="{_num(i_xx)}" ixy="0" ixz="0" iyy="{_num(i_xx)}" iyz="0" '
-        f'izz="{_num(i_zz)}"/>\n'
+    return yourdfpy.Link(
+        name=name,
+        inertial=_inertial(mass, sign * length / 2, (i_xx, i_xx, 1e-4 * mass)),
+        visuals=_box((width, width, length), z=sign * length / 2),
     )
 
 
-def _sphere_inertia(mass: float, radius: float) -> str:
+def _sphere(name: str, mass: float, radius: float, visuals: list) -> object:
+    import yourdfpy
+
     i = 0.4 * mass * radius**2
-    return (
-        '      <origin xyz="0 0 0" rpy="0 0 0"/>\n'
-        f'      <mass value="{_num(mass)}"/>\n'
-        f'      <inertia ixx="{_num(i)}" ixy="0" ixz="0" iyy="{_num(i)}" iyz="0" '
-        f'izz="{_num(i)}"/>\n'
+    return yourdfpy.Link(name=name, inertial=_inertial(mass, 0.0, (i, i, i)), visuals=visuals)
+
+
+def _joint(
+    name: str, parent: str, child: str, z: float, limits: Sequence[float] | None = None,
+    effort: float = 0.0, velocity: float = 0.0,
+) -> object:  # fmt: skip
+    import yourdfpy
+
+    limit = None
+    if limits is not None:
+        limit = yourdfpy.Limit(effort=effort, velocity=velocity, lower=limits[0], upper=limits[1])
+    return yourdfpy.Joint(
+        name=name,
+        type="fixed" if limits is None else "revolute",
+        parent=parent,
+        child=child,
+        origin=transform([0.0, 0.0, z]),
+        axis=None if limits is None else _Y.copy(),
+        limit=limit,
     )
-
-
-def _num(x: float) -> str:
-    return f"{x:.10g}"
 
 
 def lifter_urdf(load_mass: float = 20.0, dimensions: LifterDimensions | None = None) -> str:
@@ -66,101 +98,46 @@ def lifter_urdf(load_mass: float = 20.0, dimensions: LifterDimensions | None = N
         require_positive(name, getattr(d, name))
     total = d.shank_mass + d.thigh_mass + d.body_mass + d.upper_arm_mass + d.forearm_mass
     height = d.shank_length + d.thigh_length + d.body_top
+    import yourdfpy
 
-    def rod_link(name: str, mass: float, length: float, sign: float, width: float) -> str:
-        return (
-            f'  <link name="{name}">\n'
-            "    <inertial>\n"
-            f"{_rod_inertia(mass, length, sign)}"
-            "    </inertial>\n"
-            "    <visual>\n"
-            f'      <origin xyz="0 0 {_num(sign * length / 2)}" rpy="0 0 0"/>\n'
-            f'      <geometry><box size="{_num(width)} {_num(width)} {_num(length)}"/>'
-            "</geometry>\n"
-            "    </visual>\n"
-            "  </link>\n"
-        )
+    v, leg, arm = d.velocity_limit, d.leg_torque_limit, d.arm_torque_limit
+    body_h, body_z = d.body_top + d.body_radius, 0.5 * (d.body_top - d.body_radius)
+    sphere = yourdfpy.Geometry(sphere=yourdfpy.Sphere(radius=float(d.load_radius)))
+    links = [
+        yourdfpy.Link(name="foot", visuals=_box((0.30, 0.20, 0.02), z=-0.01, x=0.05)),
+        _rod("shank", d.shank_mass, d.shank_length, 1.0, 0.06),
+        _rod("thigh", d.thigh_mass, d.thigh_length, 1.0, 0.07),
+        _sphere("body", d.body_mass, d.body_radius, _box((0.20, 0.30, body_h), z=body_z)),
+        _rod("upper_arm", d.upper_arm_mass, d.upper_arm_length, -1.0, 0.05),
+        _rod("forearm", d.forearm_mass, d.forearm_length, -1.0, 0.04),
+        _sphere("load", load_mass, d.load_radius,
+                [yourdfpy.Visual(origin=transform(np.zeros(3)), geometry=sphere)]),
+    ]  # fmt: skip
+    joints = [
+        _joint("ankle", "foot", "shank", 0.0, d.ankle_limits, leg, v),
+        _joint("knee", "shank", "thigh", d.shank_length, d.knee_limits, leg, v),
+        _joint("hip", "thigh", "body", d.thigh_length),
+        _joint("shoulder", "body", "upper_arm", 0.0, d.shoulder_limits, arm, v),
+        _joint("elbow", "upper_arm", "forearm", -d.upper_arm_length, d.elbow_limits, arm, v),
+        _joint("hand", "forearm", "load", -d.forearm_length),
+    ]
+    def n(x: float) -> str:  # the comment's numbers, short
+        return f"{x:g}"
 
-    def revolute(
-        name: str, parent: str, child: str, z: float, limits: Sequence[float], effort: float
-    ) -> str:
-        return (
-            f'  <joint name="{name}" type="revolute">\n'
-            f'    <parent link="{parent}"/>\n'
-            f'    <child link="{child}"/>\n'
-            f'    <origin xyz="0 0 {_num(z)}" rpy="0 0 0"/>\n'
-            '    <axis xyz="0 1 0"/>\n'
-            f'    <limit lower="{_num(limits[0])}" upper="{_num(limits[1])}" '
-            f'effort="{_num(effort)}" velocity="{_num(d.velocity_limit)}"/>\n'
-            "  </joint>\n"
-        )
-
-    body_box_z = 0.5 * (d.body_top - d.body_radius)
-    body_box_h = d.body_top + d.body_radius
-    return (
-        '<?xml version="1.0"?>\n'
-        "<!-- Planar dynamic lifting robot (after Ueno, Sunaga, Brown, Asada, ISARC 1996).\n"
+    comment = (
+        "Planar dynamic lifting robot (after Ueno, Sunaga, Brown, Asada, ISARC 1996).\n"
         "     Generated by wbc.planning.lifting.lifter_urdf(); do not edit by hand.\n"
         "     Planar in x-z, all joints about +y, fixed to the ground at the ankle (origin).\n"
-        f"     shank {_num(d.shank_length)} m {_num(d.shank_mass)} kg, "
-        f"thigh {_num(d.thigh_length)} m {_num(d.thigh_mass)} kg,\n"
-        f"     body {_num(d.body_mass)} kg (motors included, lumped at the top of the thigh,\n"
+        f"     shank {n(d.shank_length)} m {n(d.shank_mass)} kg, "
+        f"thigh {n(d.thigh_length)} m {n(d.thigh_mass)} kg,\n"
+        f"     body {n(d.body_mass)} kg (motors included, lumped at the top of the thigh,\n"
         "     where the shoulder joint is), "
-        f"upper arm {_num(d.upper_arm_length)} m {_num(d.upper_arm_mass)} kg, "
-        f"forearm {_num(d.forearm_length)} m {_num(d.forearm_mass)} kg,\n"
-        f"     load {_num(load_mass)} kg lumped at the hand. Robot mass {_num(total)} kg, "
-        f"height {_num(height)} m.\n"
+        f"upper arm {n(d.upper_arm_length)} m {n(d.upper_arm_mass)} kg, "
+        f"forearm {n(d.forearm_length)} m {n(d.forearm_mass)} kg,\n"
+        f"     load {n(load_mass)} kg lumped at the hand. Robot mass {n(total)} kg, "
+        f"height {n(height)} m.\n"
         "     Legs along +z, arms along -z of their joint frames: q = 0 is standing straight\n"
-        "     with the arms hanging. -->\n"
-        '<robot name="dynamic_lifter">\n'
-        '  <link name="foot">\n'
-        "    <visual>\n"
-        '      <origin xyz="0.05 0 -0.01" rpy="0 0 0"/>\n'
-        '      <geometry><box size="0.30 0.20 0.02"/></geometry>\n'
-        "    </visual>\n"
-        "  </link>\n"
-        + revolute("ankle", "foot", "shank", 0.0, d.ankle_limits, d.leg_torque_limit)
-        + rod_link("shank", d.shank_mass, d.shank_length, 1.0, 0.06)
-        + revolute("knee", "shank", "thigh", d.shank_length, d.knee_limits, d.leg_torque_limit)
-        + rod_link("thigh", d.thigh_mass, d.thigh_length, 1.0, 0.07)
-        + '  <joint name="hip" type="fixed">\n'
-        '    <parent link="thigh"/>\n'
-        '    <child link="body"/>\n'
-        f'    <origin xyz="0 0 {_num(d.thigh_length)}" rpy="0 0 0"/>\n'
-        "  </joint>\n"
-        '  <link name="body">\n'
-        "    <inertial>\n"
-        f"{_sphere_inertia(d.body_mass, d.body_radius)}"
-        "    </inertial>\n"
-        "    <visual>\n"
-        f'      <origin xyz="0 0 {_num(body_box_z)}" rpy="0 0 0"/>\n'
-        f'      <geometry><box size="0.20 0.30 {_num(body_box_h)}"/></geometry>\n'
-        "    </visual>\n"
-        "  </link>\n"
-        + revolute("shoulder", "body", "upper_arm", 0.0, d.shoulder_limits, d.arm_torque_limit)
-        + rod_link("upper_arm", d.upper_arm_mass, d.upper_arm_length, -1.0, 0.05)
-        + revolute(
-            "elbow",
-            "upper_arm",
-            "forearm",
-            -d.upper_arm_length,
-            d.elbow_limits,
-            d.arm_torque_limit,
-        )
-        + rod_link("forearm", d.forearm_mass, d.forearm_length, -1.0, 0.04)
-        + '  <joint name="hand" type="fixed">\n'
-        '    <parent link="forearm"/>\n'
-        '    <child link="load"/>\n'
-        f'    <origin xyz="0 0 {_num(-d.forearm_length)}" rpy="0 0 0"/>\n'
-        "  </joint>\n"
-        '  <link name="load">\n'
-        "    <inertial>\n"
-        f"{_sphere_inertia(load_mass, d.load_radius)}"
-        "    </inertial>\n"
-        "    <visual>\n"
-        '      <origin xyz="0 0 0" rpy="0 0 0"/>\n'
-        f'      <geometry><sphere radius="{_num(d.load_radius)}"/></geometry>\n'
-        "    </visual>\n"
-        "  </link>\n"
-        "</robot>\n"
+        "     with the arms hanging."
     )
+    return write_urdf(yourdfpy.Robot(name="dynamic_lifter", links=links, joints=joints),
+                      comment=comment)  # fmt: skip
