@@ -121,6 +121,7 @@ def lifter_urdf(load_mass: float = 20.0, dimensions: LifterDimensions | None = N
         _joint("elbow", "upper_arm", "forearm", -d.upper_arm_length, d.elbow_limits, arm, v),
         _joint("hand", "forearm", "load", -d.forearm_length),
     ]
+
     def n(x: float) -> str:  # the comment's numbers, short
         return f"{x:g}"
 
