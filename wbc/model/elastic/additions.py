@@ -22,7 +22,7 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class FlexibleLink:
-    """Split a link of an existing URDF into N lumped segments (see the module docstring).
+    """Split a link of an existing URDF into N lumped segments (:mod:`.lumping`).
 
     The beam axis runs from the link origin to the origin of its single movable child joint;
     the link length L is that distance. The original link keeps the first half segment (and its
