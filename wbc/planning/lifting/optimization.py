@@ -248,7 +248,8 @@ def optimize_lift(
     limits bound the angles' ranges over each of ``nodes_per_segment`` equal parts of every
     segment, exact for the ankle and an enclosure for the shoulder
     (:mod:`wbc.planning.lifting.joint_limits`). SLSQP (Kraft's algorithm) stops successfully
-    only when the sum of the constraint violations is below ``tolerance``, so every limit is
+    only when the absolute sum of the constraint violations is below ``ftol`` = ``tolerance``
+    (scipy's documentation of ``ftol``), so every limit is
     tightened by the margin ``μ = tolerance`` (in [m] for the reach bounds, [rad] for the
     angles): at a successful stop the untightened limits hold for all t. This is checked on
     the result: if a joint limit is exceeded anywhere, ``success`` is False and the message
