@@ -266,3 +266,22 @@ def test_bad_options(robot, contacts, options):
 def test_bad_q_desired(robot):
     with pytest.raises(InvalidState):
         MomentumBalanceController(robot, TWO, "lemma2", q_desired=np.full(robot.nq, np.nan))
+
+
+@pytest.mark.parametrize("backend", ["python", pytest.param("kernel", marks=needs_kernels)])
+def test_last_problem_is_not_overwritten_by_the_next_tick(robot, backend):
+    """Regression: with the Python backend ``last_problem`` was the QP's working buffers, so a
+    problem kept from one tick silently became the next tick's."""
+    ctrl = momentum_balance(robot, TWO, backend=backend)
+    q1, v1 = perturbed_state(robot, TWO, seed=1)
+    q2, v2 = perturbed_state(robot, TWO, seed=2)
+    ctrl.compute(0.0, q1, v1)
+    kept = ctrl.last_problem
+    snapshot = {key: np.array(getattr(kept, key)) for key in "HgAbClu"}
+    ctrl.compute(0.001, q2, v2)
+    second = ctrl.last_problem
+    # the two ticks ask different problems (else this test could not fail) ...
+    assert any(not np.array_equal(getattr(second, key), snapshot[key]) for key in "HgAbClu")
+    # ... and the kept one still holds the first tick's, bit for bit
+    for key in "HgAbClu":
+        np.testing.assert_array_equal(getattr(kept, key), snapshot[key], err_msg=key)

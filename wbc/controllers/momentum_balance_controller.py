@@ -15,8 +15,13 @@ Laws:
 * ``lemma2``: the paper's Lemma 2 literally: angular integral J_G^ω(q_j^d)(q_j − q_j^d) and
   postural gains K̂ N_Λ M̄_j, with a constant postural reference q_j^d.
 * ``default``: Lemma 2 with references consistent with the CoM reference. The postural
-  reference follows the CoM, q_j^d(t) = q_j^d(0) + P (x_com^d(t) − x_com^d(0)), where P is
-  the smallest joint motion that moves the CoM with the feet fixed; the angular integral is
+  reference follows the CoM: q^d(t) is the configuration nearest the nominal q^d(0) that
+  keeps the feet at their nominal placements and puts the CoM at x_com^d(t), tracked by
+  Gauss–Newton steps on the configuration manifold warm-started from the previous tick
+  (:class:`wbc.tasks.posture_reference.ComConsistentPosture`). It is not a linear map
+  q_j^d(0) + P (x_com^d(t) − x_com^d(0)): only to first order is it the smallest motion (the
+  Euclidean norm on the tangent space, base included) that moves the CoM by
+  x_com^d(t) − x_com^d(0) with the feet fixed. The angular integral is
   measured from it, J_G^ω (q_j − q_j^d(t)), and the desired angular momentum is the one the
   reference motion carries, L_d = J_G^ω q̇_j^d. The postural damping is K̂_d = 2 ζ √K̂_p
   (ζ = 1): with the M̄_j-weighted posture it acts per unit inertia, so it damps every joint
@@ -362,9 +367,14 @@ class MomentumBalanceController:
 
     @property
     def last_problem(self) -> Problem | None:
-        """The hard contact-wrench QP of the last tick (None before the first tick)."""
+        """The hard contact-wrench QP of the last tick (None before the first tick).
+
+        An independent copy with either backend: the next tick does not change it.
+        """
         if self._kernel is None:
-            return self.qp.last_problem
+            last = self.qp.last_problem
+            # the QP assembles each tick's problem in the same buffers: copy them
+            return None if last is None else last.copy()
         if not self._kernel_ticks:
             return None
         return Problem(*(np.array(x) for x in self._kernel.problem()))

@@ -124,6 +124,8 @@ class ContactWrenchQP:
         self.n_consistency = n_consistency
         self.hard = ProxQPSolver(self.n, 6 + n_consistency, n_in, max_iter=max_iter)
         self.soft = ProxQPSolver(self.n, n_consistency, n_in, max_iter=max_iter)
+        #: The last hard problem: it holds this QP's working buffers, which the next
+        #: :meth:`problem` call overwrites (``Problem.copy`` to keep one).
         self.last_problem: Problem | None = None
 
     def problem(

@@ -40,6 +40,12 @@ class Problem:
         """Number of variables."""
         return int(self.H.shape[0])
 
+    def copy(self) -> Problem:
+        """A problem with its own copies of every array."""
+        return Problem(
+            *(np.array(x) for x in (self.H, self.g, self.A, self.b, self.C, self.l, self.u))
+        )
+
     def check(self) -> None:
         """Raise InvalidParameter when data are non-finite or a lower bound exceeds its upper.
 
