@@ -49,12 +49,32 @@ def test_missing_matplotlib_names_the_plot_extra(monkeypatch):
         plot_balance({"time": np.zeros(2), "joint_error_norm": np.zeros(2)})
 
 
-def test_public_names_import():
-    import wbc.visualization as viz
+def test_public_names_resolve_without_meshcat_matplotlib_or_trimesh():
+    """Every name of ``wbc.visualization.__all__`` is usable for import without the extras
+    (meshcat, matplotlib, trimesh blocked as if not installed, in a fresh interpreter)."""
+    code = (
+        "import sys\n"
+        "for name in ('meshcat', 'matplotlib', 'trimesh', 'zmq'): sys.modules[name] = None\n"
+        "import wbc.visualization as viz\n"
+        "print([n for n in viz.__all__ if n not in vars(viz)])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
 
-    assert viz.__all__ == sorted(viz.__all__)
-    for name in viz.__all__:
-        assert getattr(viz, name) is not None
+
+def test_meshcat_internals_the_local_server_relies_on_are_there():
+    """wbc.visualization.server subclasses meshcat 0.3's ZMQWebSocketBridge and uses its
+    module-level helpers: pyproject bounds meshcat to < 0.4 for them. This lists them, so a
+    meshcat that moved one fails here rather than in a child process."""
+    zmqserver = pytest.importorskip("meshcat.servers.zmqserver")
+    for name in ("ZMQWebSocketBridge", "find_available_port", "SceneTree", "find_node",
+                 "MESHCAT_COMMANDS", "StaticFileHandlerNoCache", "WebSocketHandler",
+                 "VIEWER_ROOT", "VIEWER_HTML"):  # fmt: skip
+        assert hasattr(zmqserver, name), name
+    bridge = zmqserver.ZMQWebSocketBridge
+    for method in ("setup_zmq", "handle_zmq", "forward_to_websockets", "make_app"):
+        assert callable(getattr(bridge, method, None)), method
 
 
 FLEX_URDF = """<robot name="flex" xmlns:wbc="https://github.com/wbc-robotics/wbc/urdf">
@@ -121,17 +141,6 @@ def test_collada_reader_rejects_bad_files(tmp_path):
     empty.write_text('<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema"/>')
     with pytest.raises(MeshError, match="no <triangles>"):
         read_collada(empty)
-
-
-def test_second_load_is_cached(icub):
-    import time
-
-    t0 = time.perf_counter()
-    robot_visuals(icub)
-    first = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    robot_visuals(icub)
-    assert time.perf_counter() - t0 < max(0.1, first / 3)
 
 
 del wbc

@@ -12,6 +12,13 @@ so the browser receives plain triangles:
 * ``.stl``, ``.obj``, ``.ply``: trimesh;
 * coal primitives (``Box``, ``Cylinder``, ``Sphere``, ``Capsule``): generated here.
 
+Why a reader of our own (``tests/visualization/test_meshes.py`` checks each point): the meshes
+coal already loads for Pinocchio (``GeometryObject.geometry``, a BVHModel read by assimp)
+come out rotated for these Y-up files (iCub's foot lies along world y, across its sole
+rectangle, up to 0.21 m from the reader's vertices) and carry no material colours;
+trimesh + pycollada ignore ``<up_axis>`` (the files stay Y-up) and would add pycollada to the
+``viz`` extra. The reader is ≈ 200 lines of ``xml.etree`` with no dependency.
+
 Files are cached per path (:func:`load_mesh_file`), so a second viewer of the same robot does
 not read them again. Bodies without any visual geometry (the segments of a flexible link)
 get a box with the body's inertia (:func:`inertia_box`).
