@@ -6,6 +6,7 @@ beyond their tolerance fails loudly. Regenerate them deliberately with
 """
 
 import json
+import math
 import os
 from pathlib import Path
 
@@ -28,9 +29,14 @@ LEFT, BOTH = ("l_sole",), ("l_sole", "r_sole")
 
 
 def golden(key, value, rel=0.05, abs_=1e-6):
-    """Compare ``value`` with the stored golden number (or record it when updating)."""
+    """Compare ``value`` with the stored golden number (or record it when updating).
+
+    When updating, the value must still be a finite float (a NaN or inf golden would make
+    every later comparison meaningless), and the file written must read back as measured.
+    """
     _measured[key] = value
     if UPDATE:
+        assert isinstance(value, float) and math.isfinite(value), (key, value)
         return
     assert key in _golden, f"no golden value for {key}: run with WBC_UPDATE_GOLDEN=1"
     assert value == pytest.approx(_golden[key], rel=rel, abs=abs_), key
@@ -43,6 +49,8 @@ def _write_golden():
         current = json.loads(GOLDEN_FILE.read_text()) if GOLDEN_FILE.exists() else {}
         merged = {**current, **_measured}
         GOLDEN_FILE.write_text(json.dumps(merged, indent=2, sort_keys=True) + "\n")
+        written = json.loads(GOLDEN_FILE.read_text())
+        assert {key: written.get(key) for key in _measured} == _measured
 
 
 @pytest.fixture(scope="module")

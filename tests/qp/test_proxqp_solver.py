@@ -31,13 +31,18 @@ def test_equality_qp_matches_its_kkt_solution():
     kkt = np.block([[h, a.T], [a, np.zeros((m, m))]])
     expected = np.linalg.solve(kkt, np.r_[-g, b])[:n]
     solver = ProxQPSolver(n, m, 0)
-    sol = solver.solve(Problem(h, g, a, b, *no_inequalities(n)))
+    problem = Problem(h, g, a, b, *no_inequalities(n))
+    before = time.perf_counter()
+    sol = solver.solve(problem)
+    outer = time.perf_counter() - before
     assert isinstance(sol, Solution)
     assert sol.found and sol.status == "PROXQP_SOLVED"
     np.testing.assert_allclose(sol.x, expected, atol=1e-8)
     assert sol.primal_residual <= 1e-8
     assert 0 < sol.iterations <= solver.max_iter
-    assert sol.solve_time >= 0
+    # solve_time is in seconds and times this one solve: it fits inside the span measured
+    # around the call on the same monotonic clock (a µs or a cumulative time would not)
+    assert 0 < sol.solve_time <= outer
 
 
 def test_box_qp_matches_the_projection_of_the_unconstrained_minimum():

@@ -8,9 +8,6 @@ compiled extension is not importable.
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -20,7 +17,7 @@ from wbc.exceptions import ChoiceError, ConfigError, InvalidParameter, Simulatio
 from wbc.model.elastic import SeriesElastic
 from wbc.simulation import Simulator
 
-EXAMPLE = Path(__file__).parents[2] / "examples" / "humanoid_icub_stand.py"
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 @pytest.fixture
@@ -32,11 +29,28 @@ def kernel():
     return module
 
 
-def _standing_controller(robot, q_ref):
-    spec = importlib.util.spec_from_file_location("humanoid_icub_stand", EXAMPLE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.StandingController(robot, q_ref)
+class _StandingPD:
+    """The driver of the lockstep runs: joint PD to q_ref plus gravity compensation with the
+    weight shared by both soles (minimum-norm wrenches balancing the base rows of g(q)), gains
+    scaled by the joint inertia (ω = 10 rad/s, ζ = 1). Defined here, not imported from
+    examples/, so that editing an example cannot change what these tests guard."""
+
+    def __init__(self, robot, q_ref, omega=10.0):
+        self.robot, self.model, self.data = robot, robot.model, robot.model.createData()
+        self.q_ref = q_ref[robot.actuated_q]
+        inertia = np.diag(pin.crba(self.model, self.data, q_ref))[robot.actuated_v]
+        self.kp, self.kd = omega**2 * inertia, 2.0 * omega * inertia
+        self.frames = [robot.contact(c).frame_id for c in ("l_sole", "r_sole")]
+
+    def compute(self, t, q, v):
+        model, data, robot = self.model, self.data, self.robot
+        grav = pin.computeGeneralizedGravity(model, data, q)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        jac = np.vstack([pin.getFrameJacobian(model, data, f, LWA) for f in self.frames])
+        forces = np.linalg.lstsq(jac[:, :6].T, grav[:6], rcond=None)[0]
+        tau_g = (grav - jac.T @ forces)[robot.actuated_v]
+        return self.kp * (self.q_ref - q[robot.actuated_q]) - self.kd * v[robot.actuated_v] + tau_g
 
 
 def _pair(robot, **kwargs):
@@ -57,7 +71,7 @@ def _close(fast, slow, q_tol, v_tol, w_tol):
 
 def _closed_loop(robot, fast, slow, q_ref, steps, q_tol, v_tol, w_tol, amplitude=2.0):
     """Each simulator is driven by its own copy of the standing PD + a sinusoid."""
-    controllers = [_standing_controller(robot, q_ref) for _ in range(2)]
+    controllers = [_StandingPD(robot, q_ref) for _ in range(2)]
     phase = np.linspace(0, np.pi, robot.na)
     for _ in range(steps):
         for sim, ctrl in zip((fast, slow), controllers, strict=True):
