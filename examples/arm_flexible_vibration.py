@@ -130,8 +130,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
             callback = None
             if viewer is not None and name == "damped" and case.startswith("rest"):
 
-                def callback(sim: Any, v: Any = viewer) -> None:
-                    v.display(sim.q, sim.time)
+                def callback(tick: Any, v: Any = viewer) -> None:
+                    v.display(tick.sim.q, tick.sim.time)
 
             runs[case][name] = simulate_arm(
                 robot, controller, duration, move_end=move_end, callback=callback

@@ -87,7 +87,10 @@ def main(argv: Sequence[str] | None = None) -> dict[str, float]:
         viewer = Viewer(robot)
         print(f"meshcat viewer: {viewer.url}")
         callbacks.append(
-            lambda s: viewer.display(s.q, s.time, contact_forces=s.contact_wrenches) and None
+            lambda tick: (
+                viewer.display(tick.sim.q, tick.sim.time, contact_forces=tick.sim.contact_wrenches)
+                and None
+            )
         )
     log = run(sim, controller, args.duration, callbacks=callbacks)
     drift = float(np.linalg.norm(log.com - log.com[0], axis=1).max())

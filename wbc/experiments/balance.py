@@ -30,7 +30,7 @@ from ..exceptions import ChoiceError, InvalidParameter, SimulationDiverged
 from ..model.loading import load_robot
 from ..model.robot import Robot
 from ..references.com_trajectories import Constant, Sinusoid
-from ..simulation.run import progress_bar
+from ..simulation.run import Tick, run
 from ..simulation.simulator import Simulator
 
 CONTACT_SETS = ("two-feet", "left-foot")
@@ -173,6 +173,8 @@ class BalanceResult:
         qp_status_counts: Number of ticks per QP status.
         foot_slip_max_m: Largest horizontal displacement of a stance sole [m].
         foot_lift_max_m: Largest height of a stance sole's origin above its start [m].
+        contact_unconverged_steps: Periods whose frictional contact solve (ADMM) did not
+            meet its tolerances (:attr:`wbc.Simulator.contact_converged`; 0 for ``rigid``).
         tick_median_us: Median controller tick [µs].
         realtime_factor: Simulated time over wall-clock time of the closed loop.
         duration_s: Simulated time actually run [s].
@@ -189,6 +191,7 @@ class BalanceResult:
     qp_status_counts: dict[str, int]
     foot_slip_max_m: float
     foot_lift_max_m: float
+    contact_unconverged_steps: int
     tick_median_us: float
     realtime_factor: float
     duration_s: float
@@ -362,7 +365,7 @@ def run_balance(
     feet_ids = [robot.contact(c).frame_id for c in contacts]
     pin.framesForwardKinematics(model, data, sim.q)
     feet0 = [data.oMf[f].translation.copy() for f in feet_ids]
-    slip = lift = 0.0
+    extremes = {"slip": 0.0, "lift": 0.0}
     series: dict[str, list[Any]] = {
         k: []
         for k in (
@@ -377,71 +380,76 @@ def run_balance(
         )
     }
     diverged_at = None
-    k = 0
-    bar = progress_bar(progress, spec.duration, desc="balance")
+    ran = 0  # periods measured
+    unconverged = 0
+
+    def measure(t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # Gaussian noise on the tangent space (q ⊕ n) and on the velocity
+        q_meas = pin.integrate(model, q, spec.noise_q * rng.standard_normal(model.nv))
+        return q_meas, v + spec.noise_v * rng.standard_normal(model.nv)
+
+    def metrics(tick: Tick) -> bool:
+        nonlocal diverged_at, ran, unconverged
+        k, q, status = tick.k, tick.q, tick.status
+        statuses[status.qp_status] += 1
+        if measured_true:
+            com_err[k] = np.linalg.norm(status.com_error)
+            joint_err[k] = np.linalg.norm(status.joint_error)
+            com_z[k] = status.com[2]
+        else:  # the errors of the true state, with the true model
+            com = pin.centerOfMass(model, data, q)
+            com_ref = status.com - status.com_error - com_offset
+            com_err[k] = np.linalg.norm(com - com_ref)
+            q_err = status.joint_error + (q[actuated_q] - tick.q_measured[actuated_q])
+            joint_err[k] = np.linalg.norm(q_err)
+            com_z[k] = com[2]
+        mom_err[k] = np.linalg.norm(status.momentum_error)
+        ticks[k] = status.tick_time
+        unconverged += not sim.contact_converged
+        if k % 10 == 0:
+            pin.framesForwardKinematics(model, data, sim.q)
+            for f, p0 in zip(feet_ids, feet0, strict=True):
+                d = data.oMf[f].translation - p0
+                extremes["slip"] = max(extremes["slip"], float(np.hypot(d[0], d[1])))
+                extremes["lift"] = max(extremes["lift"], float(d[2]))
+        if keep_series:
+            series["time"].append(tick.t)
+            series["q"].append(q.copy())
+            series["com"].append(status.com.copy())
+            series["com_ref"].append(status.com - status.com_error)
+            series["tau"].append(tick.tau.copy())
+            series["joint_error_norm"].append(joint_err[k])
+            series["wrenches"].append(sim.contact_wrenches_array.copy())
+            series["momentum_error_norm"].append(mom_err[k])
+        if viewer is not None:
+            viewer.display(
+                q,
+                tick.t,
+                com_ref=status.com - status.com_error,
+                contact_forces=sim.contact_wrenches,
+            )
+        ran = k + 1
+        if joint_err[k] > 1.0:
+            diverged_at = tick.t
+            return True
+        return False
+
     start = time.perf_counter()
     try:
-        for k in range(n):
-            t, q, v = sim.time, sim.q, sim.v
-            q_meas, v_meas = q, v
-            if noisy:
-                q_meas = pin.integrate(model, q, spec.noise_q * rng.standard_normal(model.nv))
-                v_meas = v + spec.noise_v * rng.standard_normal(model.nv)
-            tau = controller.compute(t, q_meas, v_meas)
-            status = controller.status
-            sim.actuate(tau)
-            statuses[status.qp_status] += 1
-            if measured_true:
-                com_err[k] = np.linalg.norm(status.com_error)
-                joint_err[k] = np.linalg.norm(status.joint_error)
-                com_z[k] = status.com[2]
-            else:  # the errors of the true state, with the true model
-                com = pin.centerOfMass(model, data, q)
-                com_ref = status.com - status.com_error - com_offset
-                com_err[k] = np.linalg.norm(com - com_ref)
-                q_err = status.joint_error + (q[actuated_q] - q_meas[actuated_q])
-                joint_err[k] = np.linalg.norm(q_err)
-                com_z[k] = com[2]
-            mom_err[k] = np.linalg.norm(status.momentum_error)
-            ticks[k] = status.tick_time
-            if k % 10 == 0:
-                pin.framesForwardKinematics(model, data, sim.q)
-                for f, p0 in zip(feet_ids, feet0, strict=True):
-                    d = data.oMf[f].translation - p0
-                    slip = max(slip, float(np.hypot(d[0], d[1])))
-                    lift = max(lift, float(d[2]))
-            if keep_series:
-                series["time"].append(t)
-                series["q"].append(q.copy())
-                series["com"].append(status.com.copy())
-                series["com_ref"].append(status.com - status.com_error)
-                series["tau"].append(tau.copy())
-                series["joint_error_norm"].append(joint_err[k])
-                series["wrenches"].append(sim.contact_wrenches_array.copy())
-                series["momentum_error_norm"].append(mom_err[k])
-            if viewer is not None:
-                viewer.display(
-                    q,
-                    t,
-                    com_ref=status.com - status.com_error,
-                    contact_forces=sim.contact_wrenches,
-                )
-            if bar is not None and k % 100 == 99:
-                bar.n = round(sim.time, 3)
-                bar.set_postfix_str(f"RTF={sim.time / (time.perf_counter() - start):.2f}")
-            if joint_err[k] > 1.0:
-                diverged_at = t
-                k += 1
-                break
-        else:
-            k = n
+        run(
+            sim,
+            controller,
+            spec.duration,
+            log=False,
+            callbacks=[metrics],
+            progress=progress,
+            measure=measure if noisy else None,
+            label="balance",
+        )
     except SimulationDiverged as err:
         diverged_at = err.time
-    finally:
-        if bar is not None:
-            bar.close()
     wall = time.perf_counter() - start
-    ran = max(k, 1)
+    ran = max(ran, 1)
     settled = com_err[period_ticks:ran] if ran > period_ticks else com_err[:ran]
     return BalanceResult(
         com_rms_m=float(np.sqrt(np.mean(settled**2))),
@@ -452,8 +460,9 @@ def run_balance(
         diverged=diverged_at is not None,
         diverged_at_s=diverged_at,
         qp_status_counts=dict(statuses),
-        foot_slip_max_m=slip,
-        foot_lift_max_m=lift,
+        foot_slip_max_m=extremes["slip"],
+        foot_lift_max_m=extremes["lift"],
+        contact_unconverged_steps=unconverged,
         tick_median_us=float(np.median(ticks[:ran]) * 1e6),
         realtime_factor=float(ran * spec.dt / wall) if wall > 0 else math.inf,
         duration_s=float(ran * spec.dt),

@@ -435,7 +435,8 @@ def simulate_arm(
         move_end: End of the move [s].
         dt: Control period [s].
         q0: Initial configuration (nq,); default the hub at θ_m,ref(0), link at rest.
-        callback: Optional ``callback(sim)`` called after every period (e.g. a viewer).
+        callback: Optional ``callback(tick)`` called after every period with its
+            :class:`wbc.simulation.Tick` (e.g. a viewer); True stops the run.
 
     Raises:
         InvalidParameter: Non-positive duration or dt.

@@ -4,7 +4,7 @@ from .config import load_simulation
 from .contact_models import CONTACT_MODELS
 from .disturbances import Push
 from .expressions import evaluate
-from .run import Controller, Log, run
+from .run import Controller, Log, Tick, run
 from .sensors import SENSOR_PATTERNS
 from .simulator import Simulator
 
@@ -15,6 +15,7 @@ __all__ = [
     "Log",
     "Push",
     "Simulator",
+    "Tick",
     "evaluate",
     "load_simulation",
     "run",

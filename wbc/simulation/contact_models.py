@@ -69,6 +69,7 @@ class NoContact:
         self.data = model.createData()
         self.wrenches = np.zeros((n_declared, 6))
         self.iterations = 0
+        self.converged = True  # nothing to solve
 
     def reset(self, q: np.ndarray) -> None:
         """Forget any state carried from the previous step (nothing here)."""
@@ -131,6 +132,7 @@ class RigidContact:
         self.active = list(active)
         self.wrenches = np.zeros((len(surfaces), 6))
         self.iterations = 0
+        self.converged = True  # a direct (proximal) solve: no convergence flag
         omega = 1.0 / (5.0 * h)
         self.kp = omega * omega
         self.kd = 2.0 * omega
@@ -293,6 +295,7 @@ class FrictionalContact:
         self.impulses[:] = 0.0
         self.result = pin.ADMMSolverResult()
         self.wrenches[:] = 0.0
+        self.converged = True
 
     def step(self, h: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Solve the contact NCP over one step and return v⁺, shape (nv,)."""

@@ -210,7 +210,14 @@ class Simulator:
         self._u = np.zeros(self.robot.na)
         self.clipped = np.zeros(self.robot.na, dtype=bool)
         self.clip_count = 0
+        #: Contact-solver iterations of the last period (ADMM, frictional model; summed
+        #: over the substeps).
         self.iterations = 0
+        #: False when the frictional model's ADMM did not meet its tolerances within its
+        #: iteration cap in the last period (the wrenches are then approximate).
+        #: Python backend: every substep's solve converged; compiled backend: the last
+        #: substep's (the kernel keeps only that flag). Always True for "rigid" and "none".
+        self.contact_converged = True
         self._contact.reset(q)
         self._wrenches = self._contact.wrenches
         if self._kernel is not None:
@@ -441,6 +448,8 @@ class Simulator:
         self._wrenches = wrenches
         self._steps += 1
         self.iterations = kernel.iterations
+        # the kernel keeps the flag of its last contact solve only (the last substep)
+        self.contact_converged = bool(kernel.converged)
 
     def _advance_python(self, u: np.ndarray) -> None:
         robot, model, h = self.robot, self.model, self.h
@@ -449,6 +458,7 @@ class Simulator:
         contact = self._contact
         wrench_sum = None if self.substeps == 1 else np.zeros_like(contact.wrenches)
         iterations = 0
+        converged = True
         elastic = len(robot.elastic_joints) > 0
         for sub in range(self.substeps):
             tau[:] = 0.0
@@ -467,11 +477,13 @@ class Simulator:
             self._check(q_next, v_next, (sub + 1) * h)
             q, v = q_next, v_next
             iterations += contact.iterations
+            converged = converged and contact.converged
             if wrench_sum is not None:
                 wrench_sum += contact.wrenches
         self._q, self._v = q, v
         self._steps += 1
         self.iterations = iterations
+        self.contact_converged = converged
         if wrench_sum is not None:
             self._wrenches = wrench_sum / self.substeps
 
