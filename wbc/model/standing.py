@@ -1,9 +1,11 @@
 """Standing configurations: soles flat on the ground plane z = 0, CoM over the support.
 
-A small hierarchical inverse kinematics: the equality tasks (each sole flat at its height, the
-CoM's ground projection at a target point) are met exactly, and among the configurations that
-meet them the one closest to a reference posture (the SRDF ``half_sitting``) is taken, by
-Gauss–Newton steps ``dq = dq_post + J⁺ (−e − J dq_post)`` on the configuration manifold.
+A small hierarchical inverse kinematics on :class:`wbc.model.inverse_kinematics.GaussNewtonIK`:
+the equality tasks (each sole flat at its height, :class:`SoleFlatTask`; the CoM's ground
+projection at a target point, :class:`ComOverSupportTask`) are met exactly, and among the
+configurations that meet them the one closest to a reference posture (the SRDF
+``half_sitting``) is taken, by Gauss–Newton steps ``dq = dq_post + J⁺ (−e − J dq_post)`` on
+the configuration manifold (SVD pseudo-inverse, steps at most 0.2 long).
 """
 
 from __future__ import annotations
@@ -14,13 +16,78 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ConvergenceError
+from .inverse_kinematics import GaussNewtonIK
 from .robot import ContactSurface
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_UP = np.array([0.0, 0.0, 1.0])
 
 
-def _skew(p: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+class SoleFlatTask:
+    """A sole flat at a height: its x and y axes horizontal, its origin at z = height.
+
+    e = [a_x · e_z; a_y · e_z; z − height] (a_x, a_y the sole axes in the world frame) [-, -,
+    m], with Jacobian rows (a × e_z)ᵀ J_ω and the z row of J_v (LOCAL_WORLD_ALIGNED).
+
+    Args:
+        foot: The contact surface.
+        height: Height of the sole origin above z = 0 [m].
+    """
+
+    dim = 3
+    weight = 1.0
+    priority = 0
+
+    def __init__(self, foot: ContactSurface, height: float) -> None:
+        self.frame_id = foot.frame_id
+        self.height = float(height)
+
+    def compute(self, model: pin.Model, data: pin.Data, err: np.ndarray, jac: np.ndarray) -> None:
+        """Write e, shape (3,), and J, shape (3, nv)."""
+        placement = data.oMf[self.frame_id]
+        frame_jac = pin.getFrameJacobian(model, data, self.frame_id, _LWA)
+        rot = placement.rotation
+        for axis in (0, 1):  # sole x and y axes horizontal
+            a = rot[:, axis]
+            err[axis] = a[2]
+            jac[axis] = np.cross(a, _UP) @ frame_jac[3:]
+        err[2] = placement.translation[2] - self.height
+        jac[2] = frame_jac[2]
+
+
+class ComOverSupportTask:
+    """The CoM's ground projection at the mean of some soles' centres (world x, y) [m].
+
+    e = (x_com − c̄)_{x,y}, c̄ = mean of the sole centres p_f + R_f c_f (c_f the centre in the
+    sole frame), J = (J_com − mean of J_v,f − [R_f c_f]_× J_ω,f)_{x,y} (LOCAL_WORLD_ALIGNED).
+
+    Args:
+        feet: The soles whose centres are averaged.
+    """
+
+    dim = 2
+    weight = 1.0
+    priority = 0
+
+    def __init__(self, feet: Sequence[ContactSurface]) -> None:
+        self.feet = list(feet)
+
+    def compute(self, model: pin.Model, data: pin.Data, err: np.ndarray, jac: np.ndarray) -> None:
+        """Write e, shape (2,), and J, shape (2, nv)."""
+        centres = []
+        centre_jacobians = []
+        for foot in self.feet:
+            placement = data.oMf[foot.frame_id]
+            frame_jac = pin.getFrameJacobian(model, data, foot.frame_id, _LWA)
+            offset = placement.rotation @ foot.center
+            centres.append(placement.translation + offset)
+            centre_jacobians.append(frame_jac[:3] - pin.skew(offset) @ frame_jac[3:])
+        target = np.mean(centres, axis=0)
+        j_target = np.mean(centre_jacobians, axis=0)
+        com, j_com = data.com[0], data.Jcom
+        for axis in (0, 1):
+            err[axis] = com[axis] - target[axis]
+            jac[axis] = j_com[axis] - j_target[axis]
 
 
 def compute_standing_configuration(
@@ -52,50 +119,12 @@ def compute_standing_configuration(
     Raises:
         ConvergenceError: The tasks could not be met (e.g. CoM target out of reach).
     """
-    data = model.createData()
-    q = q_reference.copy()
-    free = np.setdiff1d(np.arange(model.nv), np.asarray(frozen_v, dtype=int))
-    residual = np.inf
-    for _ in range(max_iterations):
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        com = pin.centerOfMass(model, data, q, False)
-        j_com = pin.jacobianCenterOfMass(model, data, q, False)
-        rows: list[np.ndarray] = []
-        errs: list[float] = []
-        centres = []
-        centre_jacobians = []
-        for foot, height in zip(feet, heights, strict=True):
-            placement = data.oMf[foot.frame_id]
-            jac = pin.getFrameJacobian(model, data, foot.frame_id, _LWA)
-            rot = placement.rotation
-            for axis in (0, 1):  # sole x and y axes horizontal
-                a = rot[:, axis]
-                errs.append(a[2])
-                rows.append(np.cross(a, [0.0, 0.0, 1.0]) @ jac[3:])
-            errs.append(placement.translation[2] - height)
-            rows.append(jac[2])
-            offset = rot @ foot.center
-            centres.append(placement.translation + offset)
-            centre_jacobians.append(jac[:3] - _skew(offset) @ jac[3:])
-        target = np.mean([centres[i] for i in com_support], axis=0)
-        j_target = np.mean([centre_jacobians[i] for i in com_support], axis=0)
-        for axis in (0, 1):
-            errs.append(com[axis] - target[axis])
-            rows.append(j_com[axis] - j_target[axis])
-        e = np.array(errs)
-        jac_all = np.array(rows)[:, free]
-        residual = float(np.linalg.norm(e))
-        if residual < tol:
-            return q
-        dq_post = pin.difference(model, q, q_reference)[free]
-        step = dq_post + np.linalg.pinv(jac_all, rcond=1e-10) @ (-e - jac_all @ dq_post)
-        # The posture pull is a secondary objective: keep the steps short while far away.
-        scale = min(1.0, 0.2 / max(float(np.linalg.norm(step)), 1e-300))
-        dq = np.zeros(model.nv)
-        dq[free] = scale * step
-        q = pin.integrate(model, q, dq)
-    raise ConvergenceError("standing configuration not found", residual, max_iterations)
+    tasks: list = [SoleFlatTask(foot, h) for foot, h in zip(feet, heights, strict=True)]
+    tasks.append(ComOverSupportTask([feet[i] for i in com_support]))
+    # Undamped (SVD) pseudo-inverse: the residual must reach 1e-12, which damping would
+    # prevent; the posture pull is a secondary objective: keep the steps short while far away.
+    solver = GaussNewtonIK(model, tasks, q_reference, frozen_v, damping=0.0, max_step=0.2)
+    return solver.solve(q_reference, tol, max_iterations, what="standing configuration not found")
 
 
 def preload_elastic_joints(

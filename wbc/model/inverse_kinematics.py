@@ -1,0 +1,306 @@
+"""Kinematic least squares: residual tasks on the configuration manifold, solved by Gauss–Newton.
+
+A task is a residual e(q) ∈ ℝᵐ to drive to zero and its Jacobian J(q) = ∂e/∂q, shape
+(m, nv), taken on the tangent space (a motion dq moves q to q ⊕ dq = ``pin.integrate(q, dq)``
+and e to e + J dq to first order). Tasks are grouped in priority levels (0 first); the rows
+of a task are scaled by √weight inside its level. Below every level lies the pull toward a
+reference posture q_ref, p = q_ref ⊖ q = ``pin.difference(q, q_ref)``. One Gauss–Newton step
+is the hierarchy, started from the posture pull,
+
+    dq₀ = p,   P₀ = I,
+    dqᵢ = dqᵢ₋₁ + (Jᵢ Pᵢ₋₁)⁺ (−eᵢ − Jᵢ dqᵢ₋₁),   Pᵢ = Pᵢ₋₁ − (Jᵢ Pᵢ₋₁)⁺ (Jᵢ Pᵢ₋₁),
+
+so that level i is met as well as it can be without disturbing levels < i, and the posture
+is pulled in the null space of all of them; with one level, dq = p + J⁺ (−e − J p). The step
+is then scaled to a maximum norm and applied as q ← q ⊕ dq. Coordinates listed as frozen
+(e.g. elastic joints) do not move: their Jacobian columns are dropped.
+
+With one level, the pseudo-inverse J⁺ is the damped one, Jᵀ (J Jᵀ + λ I)⁻¹ by Cholesky, when
+the damping λ is positive (cheap, for a step per control tick), or the SVD pseudo-inverse
+dropping singular values below ``rcond`` σ_max when λ = 0 (exact, for solves to a tight
+residual tolerance: damping leaves a residual of order λ at the fixed point). With several
+levels, every (Jᵢ Pᵢ₋₁)⁺ is a truncated SVD whose cut-off is relative to the unprojected Jᵢ,
+so that a direction already taken by a higher level is not inverted from round-off.
+
+The kinematics are refreshed once per linearization (``pin.jacobianCenterOfMass``, which
+also runs the forward kinematics and the joint Jacobians, then ``pin.updateFramePlacements``);
+tasks read ``data`` and never call the kinematics themselves.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Protocol
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import ConvergenceError, InvalidParameter
+from .centroidal import solve_spd
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class KinematicTask(Protocol):
+    """A residual e(q), shape (dim,), and its tangent-space Jacobian, shape (dim, nv).
+
+    Attributes:
+        dim: Number of residual rows.
+        weight: Scale of the rows within the task's level (rows × √weight) [-].
+        priority: Level, 0 first.
+    """
+
+    dim: int
+    weight: float
+    priority: int
+
+    def compute(self, model: pin.Model, data: pin.Data, err: np.ndarray, jac: np.ndarray) -> None:
+        """Write e into ``err`` (dim,) and J into ``jac`` (dim, nv) from ``data``'s kinematics."""
+        ...
+
+
+class FramePlacementTask:
+    """A frame at a target placement: e = [p − p*; log₃(R R*ᵀ)], LOCAL_WORLD_ALIGNED rows.
+
+    The Jacobian is the frame's LOCAL_WORLD_ALIGNED Jacobian (the rotation rows are exact at
+    e = 0, where J_log₃ = I; Gauss–Newton converges as long as the error stays small).
+
+    Args:
+        frame_id: Pinocchio frame index.
+        target: Target placement in the world frame.
+        weight: Row scale within the level.
+        priority: Level, 0 first.
+    """
+
+    dim = 6
+
+    def __init__(self, frame_id: int, target: pin.SE3, weight: float = 1.0, priority: int = 0):
+        self.frame_id = int(frame_id)
+        self.target = target.copy()
+        self._rotation_t = target.rotation.T.copy()
+        self.weight = float(weight)
+        self.priority = int(priority)
+
+    def compute(self, model: pin.Model, data: pin.Data, err: np.ndarray, jac: np.ndarray) -> None:
+        """Write e = [p − p*; log₃(R R*ᵀ)] [m, rad] and J, the LWA frame Jacobian."""
+        placement = data.oMf[self.frame_id]
+        err[:3] = placement.translation - self.target.translation
+        err[3:] = pin.log3(placement.rotation @ self._rotation_t)
+        jac[:] = pin.getFrameJacobian(model, data, self.frame_id, _LWA)
+
+    def __repr__(self) -> str:
+        return f"FramePlacementTask(frame_id={self.frame_id}, weight={self.weight:g})"
+
+
+class ComPositionTask:
+    """The centre of mass at a target: e = x_com − x_com*, world frame [m], J = J_com.
+
+    Args:
+        target: x_com*, world frame, shape (3,) [m] (:meth:`set_target` moves it).
+        weight: Row scale within the level.
+        priority: Level, 0 first.
+    """
+
+    dim = 3
+
+    def __init__(self, target: np.ndarray, weight: float = 1.0, priority: int = 0) -> None:
+        self.target = np.array(target, dtype=float)
+        self.weight = float(weight)
+        self.priority = int(priority)
+
+    def set_target(self, target: np.ndarray) -> None:
+        """Move x_com*, world frame, shape (3,) [m]."""
+        self.target = np.asarray(target, dtype=float)
+
+    def compute(self, model: pin.Model, data: pin.Data, err: np.ndarray, jac: np.ndarray) -> None:
+        """Write e = x_com − x_com* [m] and J = ∂x_com/∂q, shape (3, nv)."""
+        jac[:] = data.Jcom
+        err[:] = data.com[0] - self.target
+
+    def __repr__(self) -> str:
+        return f"ComPositionTask(target={self.target.tolist()}, weight={self.weight:g})"
+
+
+class _Level:
+    """The stacked rows of the tasks of one priority (buffers reused every step)."""
+
+    def __init__(self, tasks: list[KinematicTask], nv: int) -> None:
+        self.tasks = tasks
+        self.offsets = np.cumsum([0] + [t.dim for t in tasks]).tolist()
+        m = self.offsets[-1]
+        self.err = np.zeros(m)
+        self.jac = np.zeros((m, nv))
+        self.gram = np.zeros((m, m))
+        self.diag = np.arange(m) * (m + 1)  # flat indices of the diagonal
+
+
+class GaussNewtonIK:
+    """Damped Gauss–Newton on the configuration manifold over prioritized residual tasks.
+
+    See the module docstring for the step. Typical uses: :meth:`solve` to a residual
+    tolerance (standing configurations), or one :meth:`step` per control tick warm-started
+    from the previous solution (a reference that follows a moving target).
+
+    Args:
+        model: Pinocchio model (a private ``Data`` is made).
+        tasks: The residual tasks (at least one).
+        q_posture: Reference posture q_ref pulled toward in the null space, shape (nq,).
+        frozen_v: Velocity indices that must not move (their columns are dropped).
+        damping: λ ≥ 0 of the damped pseudo-inverse; 0: SVD pseudo-inverse with ``rcond``.
+        rcond: Relative cut-off of the SVD pseudo-inverse (only with damping = 0).
+        max_step: Largest norm of a step [rad, m on the tangent space]; longer steps are
+            scaled down (keeps the secondary posture pull from overshooting far away).
+
+    Raises:
+        InvalidParameter: No task, a negative damping, or a non-positive max_step.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        tasks: Sequence[KinematicTask],
+        q_posture: np.ndarray,
+        frozen_v: Sequence[int] | np.ndarray = (),
+        damping: float = 1e-12,
+        rcond: float = 1e-10,
+        max_step: float = math.inf,
+    ) -> None:
+        if not tasks:
+            raise InvalidParameter("tasks", tasks, "needs at least one task")
+        if not (damping >= 0.0):
+            raise InvalidParameter("damping", damping, "must be >= 0")
+        if not (max_step > 0.0):
+            raise InvalidParameter("max_step", max_step, "must be > 0")
+        self.model = model
+        self.data = model.createData()
+        self.tasks = list(tasks)
+        self.q_posture = np.array(q_posture, dtype=float)
+        self.damping = float(damping)
+        self.rcond = float(rcond)
+        self.max_step = float(max_step)
+        priorities = sorted({t.priority for t in self.tasks})
+        self.levels = [
+            _Level([t for t in self.tasks if t.priority == p], model.nv) for p in priorities
+        ]
+        self.free = np.setdiff1d(np.arange(model.nv), np.asarray(frozen_v, dtype=int))
+        # all coordinates free: plain slices instead of fancy indexing
+        self._all_free = len(self.free) == model.nv
+        self._dq = np.zeros(model.nv)
+        #: Norm of the stacked residual of every level at the last linearization.
+        self.residual = math.inf
+
+    def linearize(self, q: np.ndarray) -> None:
+        """Refresh the kinematics at q and every level's residual and Jacobian."""
+        model, data = self.model, self.data
+        pin.jacobianCenterOfMass(model, data, q, False)  # FK, joint Jacobians, CoM, J_com
+        pin.updateFramePlacements(model, data)
+        for level in self.levels:
+            err, jac, offsets = level.err, level.jac, level.offsets
+            for task, a, b in zip(level.tasks, offsets[:-1], offsets[1:], strict=True):
+                task.compute(model, data, err[a:b], jac[a:b])
+                if task.weight != 1.0:
+                    scale = math.sqrt(task.weight)
+                    err[a:b] *= scale
+                    jac[a:b] *= scale
+        errs = [level.err for level in self.levels]
+        self.residual = float(np.linalg.norm(errs[0] if len(errs) == 1 else np.concatenate(errs)))
+
+    def _pinv_apply(self, level: _Level, a: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """A⁺ rhs for the first level (see the module docstring), A of shape (m, n_free)."""
+        if self.damping > 0.0:
+            gram = np.matmul(a, a.T, out=level.gram)
+            gram.flat[level.diag] += self.damping
+            return a.T @ solve_spd(gram, rhs)
+        return np.linalg.pinv(a, rcond=self.rcond) @ rhs
+
+    def _projected_pinv(self, jac: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """(J P)⁺ by truncated SVD, singular values below ``rcond`` σ_max(J) dropped.
+
+        The cut-off is relative to the unprojected J: a direction that the higher levels
+        already take (J P ≈ 0 up to round-off) is not inverted, which a relative cut-off
+        on J P itself, or a damping of order 1e-12, would amplify.
+        """
+        scale = float(np.linalg.norm(jac, 2))
+        top = float(np.linalg.norm(a, 2))
+        if top <= self.rcond * scale:
+            return np.zeros((a.shape[1], a.shape[0]))
+        return np.linalg.pinv(a, rcond=self.rcond * scale / top)
+
+    def direction(self, q: np.ndarray) -> np.ndarray:
+        """The step on the free coordinates, shape (n_free,), from q linearized last.
+
+        The first level uses the solver's pseudo-inverse (damped or SVD); the projected
+        lower levels, a truncated SVD (:meth:`_projected_pinv`).
+        """
+        pull = pin.difference(self.model, q, self.q_posture)
+        if not self._all_free:
+            pull = pull[self.free]
+        step = pull
+        projector: np.ndarray | None = None  # P_{i-1}; None: the identity
+        for i, level in enumerate(self.levels):
+            jac = level.jac if self._all_free else level.jac[:, self.free]
+            rhs = jac @ step
+            np.add(rhs, level.err, out=rhs)
+            np.negative(rhs, out=rhs)
+            last = i + 1 == len(self.levels)
+            if projector is None and last:
+                step = step + self._pinv_apply(level, jac, rhs)
+                continue
+            if projector is None:
+                a, a_pinv = jac, np.linalg.pinv(jac, rcond=self.rcond)
+                projector = np.eye(len(self.free))
+            else:
+                a = jac @ projector
+                a_pinv = self._projected_pinv(jac, a)
+            step = step + a_pinv @ rhs
+            projector = projector - a_pinv @ a
+        return step
+
+    def step(self, q: np.ndarray) -> np.ndarray:
+        """Linearize at q and return the tangent step dq, shape (nv,) (the buffer is reused).
+
+        Zero on the frozen coordinates; its norm is at most ``max_step``.
+        """
+        self.linearize(q)
+        step = self.direction(q)
+        if self.max_step < math.inf:
+            step = min(1.0, self.max_step / max(float(np.linalg.norm(step)), 1e-300)) * step
+        dq = self._dq
+        if self._all_free:
+            dq[:] = step
+        else:
+            dq[self.free] = step
+        return dq
+
+    def solve(
+        self,
+        q: np.ndarray,
+        tol: float = 1e-12,
+        max_iterations: int = 200,
+        what: str = "kinematic tasks not met",
+    ) -> np.ndarray:
+        """Iterate from q until the residual norm is below ``tol``; return q, shape (nq,).
+
+        Args:
+            q: Initial guess, shape (nq,).
+            tol: Threshold on the residual norm (units of the tasks' rows).
+            max_iterations: Steps allowed.
+            what: Message of the ConvergenceError.
+
+        Raises:
+            ConvergenceError: The residual stayed above ``tol`` for ``max_iterations`` steps.
+        """
+        q = np.array(q, dtype=float)
+        for _ in range(max_iterations):
+            dq = self.step(q)
+            if self.residual < tol:
+                return q
+            q = pin.integrate(self.model, q, dq)
+        raise ConvergenceError(what, self.residual, max_iterations)
+
+    def __repr__(self) -> str:
+        return (
+            f"GaussNewtonIK(levels={[len(level.tasks) for level in self.levels]}, "
+            f"damping={self.damping:g}, max_step={self.max_step:g})"
+        )
