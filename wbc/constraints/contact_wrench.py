@@ -100,15 +100,28 @@ class ContactWrenchConstraint:
         return out
 
 
-def center_of_pressure(wrench: np.ndarray, rotation: np.ndarray) -> np.ndarray:
-    """CoP of a wrench in the contact frame, shape (2,) [m] (NaN without normal force).
+def center_of_pressure(
+    wrench: np.ndarray, rotation: np.ndarray, min_normal_force: float = 1e-9
+) -> np.ndarray:
+    """Centre of pressure of a contact wrench, in the contact frame, shape (2,) [m].
+
+    The convention of the whole package: the CoP is the point (x, y) of the sole plane (the
+    contact frame's z = 0 plane) about which the wrench has no tangential moment,
+    x = −τ_y / f_z, y = τ_x / f_z, with f and τ rotated into the contact frame (LOCAL axes,
+    moment about the frame origin). It lies inside the sole rectangle exactly when the
+    wrench satisfies the CoP rows of :class:`ContactWrenchConstraint`. A world point is
+    ``placement.act([x, y, 0])`` (the visualization draws that).
 
     Args:
-        wrench: (f, τ) at the contact frame origin, LOCAL_WORLD_ALIGNED, shape (6,).
-        rotation: Contact frame orientation, shape (3, 3).
+        wrench: [f; τ] at the contact frame origin, LOCAL_WORLD_ALIGNED, shape (6,) [N, N·m].
+        rotation: Contact frame orientation in the world, shape (3, 3).
+        min_normal_force: Normal force f_z [N] at or below which the CoP is undefined.
+
+    Returns:
+        (x, y) in the contact frame [m]; NaN, NaN when f_z ≤ ``min_normal_force``.
     """
     f = rotation.T @ wrench[:3]
     tau = rotation.T @ wrench[3:]
-    if f[2] <= 1e-9:
+    if f[2] <= min_normal_force:
         return np.full(2, np.nan)
     return np.array([-tau[1] / f[2], tau[0] / f[2]])

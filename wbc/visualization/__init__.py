@@ -10,7 +10,7 @@ from .meshes import MeshData, MeshError, load_mesh_file, read_collada, robot_vis
 from .output import OutputNotWritable, check_writable
 from .plots import plot_balance, plot_comparison
 from .recording import Recorder, record_html
-from .scene import RobotScene, center_of_pressure
+from .scene import RobotScene
 from .server import ViewerError, start_server
 from .viewer import Viewer
 
@@ -23,7 +23,6 @@ __all__ = [
     "RobotScene",
     "Viewer",
     "ViewerError",
-    "center_of_pressure",
     "check_writable",
     "load_mesh_file",
     "plot_balance",

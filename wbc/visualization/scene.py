@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..constraints.contact_wrench import center_of_pressure
 from ..exceptions import ContactNotFound, InvalidParameter, require_positive
 from ._optional import import_meshcat
 from .meshes import MeshData, arrow_mesh, robot_visuals, sphere_mesh
@@ -78,44 +79,32 @@ def _hex(rgb: Any) -> int:
 
 
 def convex_hull_xy(points: np.ndarray) -> np.ndarray:
-    """Convex hull of 2D points (Andrew's monotone chain), counter-clockwise, shape (k, 2)."""
-    pts = sorted({(float(x), float(y)) for x, y in np.asarray(points)[:, :2]})
-    if len(pts) <= 2:
-        return np.array(pts, dtype=float).reshape(-1, 2)
+    """Convex hull of the points' (x, y), counter-clockwise from the lowest x, shape (k, 2).
 
-    def cross(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list[tuple[float, float]] = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    upper: list[tuple[float, float]] = []
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1], dtype=float)
-
-
-def center_of_pressure(wrench: np.ndarray, placement: pin.SE3) -> np.ndarray | None:
-    """Centre of pressure on a sole plane from a contact wrench.
-
-    Args:
-        wrench: [f; τ] at the contact frame origin, LOCAL_WORLD_ALIGNED, shape (6,) [N, N·m].
-        placement: Pose of the contact frame in WORLD (the sole is its z = 0 plane).
-
-    Returns:
-        The CoP in WORLD, shape (3,) [m], or None when the normal force is ≤ 1 mN.
+    scipy's Qhull; fewer than three distinct points, or collinear ones, give the distinct
+    points or the two ends of the segment.
     """
-    R = placement.rotation
-    f_local = R.T @ wrench[:3]
-    tau_local = R.T @ wrench[3:]
-    if f_local[2] <= _MIN_FORCE:
+    from scipy.spatial import ConvexHull, QhullError
+
+    pts = np.unique(np.asarray(points, dtype=float)[:, :2], axis=0)  # sorted by x, then y
+    if len(pts) <= 2:
+        return pts
+    try:
+        vertices = ConvexHull(pts).vertices  # counter-clockwise in 2D
+    except QhullError:  # collinear: the hull is the segment between the extreme points
+        return pts[[0, -1]]
+    return pts[np.roll(vertices, -int(np.argmin(vertices)))]
+
+
+def _world_center_of_pressure(wrench: np.ndarray, placement: pin.SE3) -> np.ndarray | None:
+    """The CoP (:func:`wbc.constraints.center_of_pressure`) as a WORLD point, shape (3,) [m].
+
+    None when the normal force is at most 1 mN (a contact drawn as inactive).
+    """
+    x, y = center_of_pressure(wrench, placement.rotation, min_normal_force=_MIN_FORCE)
+    if np.isnan(x):
         return None
-    local = np.array([-tau_local[1] / f_local[2], tau_local[0] / f_local[2], 0.0])
-    return np.asarray(placement.act(local))
+    return np.asarray(placement.act(np.array([x, y, 0.0])))
 
 
 class RobotScene:
@@ -316,7 +305,7 @@ class RobotScene:
                 base = f"{o}/contacts/{name}"
                 out[f"{base}/sole"] = Pose(oMf.translation.copy(), oMf.rotation.copy(), np.ones(3))
                 wrench = forces.get(name)
-                cop = None if wrench is None else center_of_pressure(wrench, oMf)
+                cop = None if wrench is None else _world_center_of_pressure(wrench, oMf)
                 origin = oMf.translation if cop is None else cop
                 out[f"{base}/cop"] = _identity_pose(origin, hidden=cop is None)
                 force = np.zeros(3) if wrench is None else wrench[:3]
