@@ -133,6 +133,11 @@ class _Level:
         self.jac = np.zeros((m, nv))
         self.gram = np.zeros((m, m))
         self.diag = np.arange(m) * (m + 1)  # flat indices of the diagonal
+        # (task, its rows of err, its rows of jac, √weight): views made once
+        self.rows = [
+            (t, self.err[a:b], self.jac[a:b], math.sqrt(t.weight))
+            for t, a, b in zip(tasks, self.offsets[:-1], self.offsets[1:], strict=True)
+        ]
 
 
 class GaussNewtonIK:
@@ -187,8 +192,6 @@ class GaussNewtonIK:
         # all coordinates free: plain slices instead of fancy indexing
         self._all_free = len(self.free) == model.nv
         self._dq = np.zeros(model.nv)
-        #: Norm of the stacked residual of every level at the last linearization.
-        self.residual = math.inf
 
     def linearize(self, q: np.ndarray) -> None:
         """Refresh the kinematics at q and every level's residual and Jacobian."""
@@ -196,15 +199,17 @@ class GaussNewtonIK:
         pin.jacobianCenterOfMass(model, data, q, False)  # FK, joint Jacobians, CoM, J_com
         pin.updateFramePlacements(model, data)
         for level in self.levels:
-            err, jac, offsets = level.err, level.jac, level.offsets
-            for task, a, b in zip(level.tasks, offsets[:-1], offsets[1:], strict=True):
-                task.compute(model, data, err[a:b], jac[a:b])
-                if task.weight != 1.0:
-                    scale = math.sqrt(task.weight)
-                    err[a:b] *= scale
-                    jac[a:b] *= scale
+            for task, err, jac, scale in level.rows:
+                task.compute(model, data, err, jac)
+                if scale != 1.0:
+                    err *= scale
+                    jac *= scale
+
+    @property
+    def residual(self) -> float:
+        """Norm of the stacked residual of every level at the last linearization."""
         errs = [level.err for level in self.levels]
-        self.residual = float(np.linalg.norm(errs[0] if len(errs) == 1 else np.concatenate(errs)))
+        return float(np.linalg.norm(errs[0] if len(errs) == 1 else np.concatenate(errs)))
 
     def _pinv_apply(self, level: _Level, a: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         """A⁺ rhs for the first level (see the module docstring), A of shape (m, n_free)."""
