@@ -205,8 +205,10 @@ def run(
     * ``callback(tick) -> bool | None``: metrics (read ``tick`` and ``tick.sim``), viewers,
       stops (return True), and disturbances of the plant for the next periods (e.g.
       ``tick.sim.add_push(...)``, or ``sim.add_push`` before the run for a push at a
-      known time). The arrays of a :class:`Tick` are this period's own: keep them
-      without copying.
+      known time). ``tick.q``, ``tick.v`` (and the measured ones, unless ``measure``
+      returns shared buffers) are this period's own copies; ``tick.tau`` and
+      ``tick.status`` are what the controller returned, which it may reuse: copy them to
+      keep them.
 
     If the simulator diverges during period k, no callback sees period k: the error
     propagates with the log of periods 0..k−1 attached.
