@@ -243,8 +243,12 @@ class GaussNewtonIK:
             pull = pull[self.free]
         step = pull
         projector: np.ndarray | None = None  # P_{i-1}; None: the identity
+        # The SVD path works on a fresh (m, n_free) copy, as the standing solver always has:
+        # LAPACK's round-off depends on the buffer's memory layout, and the standing
+        # configuration feeds every closed-loop result, so it is kept bit for bit.
+        view = self._all_free and self.damping > 0.0
         for i, level in enumerate(self.levels):
-            jac = level.jac if self._all_free else level.jac[:, self.free]
+            jac = level.jac if view else level.jac[:, self.free]
             rhs = jac @ step
             np.add(rhs, level.err, out=rhs)
             np.negative(rhs, out=rhs)

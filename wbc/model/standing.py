@@ -84,7 +84,11 @@ class ComOverSupportTask:
             centre_jacobians.append(frame_jac[:3] - pin.skew(offset) @ frame_jac[3:])
         target = np.mean(centres, axis=0)
         j_target = np.mean(centre_jacobians, axis=0)
-        com, j_com = data.com[0], data.Jcom
+        # x_com summed again over data's joint placements (no forward kinematics): it differs
+        # from jacobianCenterOfMass's data.com[0] by an ulp, and the standing configurations
+        # have always been solved with this one (kept bit for bit: q0 feeds everything).
+        com = pin.centerOfMass(model, data, pin.KinematicLevel.POSITION, False)
+        j_com = data.Jcom
         for axis in (0, 1):
             err[axis] = com[axis] - target[axis]
             jac[axis] = j_com[axis] - j_target[axis]
