@@ -211,6 +211,51 @@ def test_non_finite_wrenches_reported_ok_are_not_used(robot, monkeypatch):
     assert ctrl.status.qp_status == "FAILED"
 
 
+# ---------------------------------------------------------------- bounded ticks
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_an_infeasible_tick_is_bounded_and_answers_failed(robot, backend):
+    """Regression: f_z ≥ 10⁶ N makes the hard QP infeasible and the soft one so badly scaled
+    that proxsuite never converges; its soft solve once ran 357 264 iterations (≈ 2 s)
+    against a cap of 300, because proxsuite's max_iter caps its outer loop only."""
+    ctrl = momentum_balance(robot, TWO, min_normal_force=1e6, backend=backend, qp_max_iter=300)
+    tau = ctrl.compute(0.0, robot.q0, np.zeros(robot.nv))
+    assert ctrl.status.qp_status == "FAILED"
+    np.testing.assert_array_equal(tau, np.zeros(robot.na))  # no safe torques yet: zero
+    soft = ctrl.qp.last_solutions[-1]
+    assert not soft.found and 0 < soft.iterations <= 300
+    if backend == "python":
+        hard = ctrl.qp.last_solutions[0]
+        assert not hard.found
+        assert ctrl.status.iterations == hard.iterations + soft.iterations <= 2 * 300
+
+
+def test_an_unreachable_reference_gives_bounded_soft_or_failed_ticks(robot):
+    """A 10 m CoM sinusoid cannot be followed: the run once hung in multi-second ticks.
+    Now every tick's solves stay within their caps, the torques stay finite, and the QP
+    answers SOFT or FAILED once the reference leaves the support."""
+    cap = 100
+    ctrl = momentum_balance(
+        robot,
+        TWO,
+        com_reference=Sinusoid(amplitude=10.0, frequency=0.3, axis="y"),
+        backend="python",
+        qp_max_iter=cap,
+    )
+    sim = wbc.Simulator(robot, q0=ctrl.q_desired, backend="python")
+    seen = set()
+    try:
+        for _ in range(450):  # it lost the support after ≈ 0.38 s when measured
+            tau = ctrl.compute(sim.time, sim.q, sim.v)
+            assert np.isfinite(tau).all()
+            assert all(s.iterations <= cap for s in ctrl.qp.last_solutions)
+            assert ctrl.status.iterations <= 2 * cap
+            seen.add(ctrl.status.qp_status)
+            sim.actuate(tau)
+    except wbc.SimulationDiverged:
+        pass  # the robot is thrown about: the point is that the ticks stay bounded
+    assert seen & {"SOFT", "FAILED"}
+
+
 # ---------------------------------------------------------------- bad inputs
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_nan_state_raises(robot, backend):

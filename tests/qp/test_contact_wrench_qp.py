@@ -8,9 +8,9 @@ from scipy.optimize import minimize
 
 import wbc
 from wbc.constraints import ContactWrenchConstraint
-from wbc.exceptions import InvalidParameter
+from wbc.exceptions import InfeasibleQP, InvalidParameter
 from wbc.model.centroidal import CentroidalState
-from wbc.qp.contact_wrench_qp import FAILED, OK, SOFT, ContactWrenchQP
+from wbc.qp.contact_wrench_qp import OK, SOFT, ContactWrenchQP
 
 FMIN, MARGIN, FACETS = 10.0, 0.005, 4
 
@@ -260,12 +260,18 @@ def test_torque_limits_are_met_when_feasible_and_fail_when_not(robot, two_feet):
     assert np.all(np.abs(tau_limited) <= limits + 1e-6)
     assert abs(tau_limited[worst]) == pytest.approx(limits[worst], abs=1e-6)  # active
     assert np.abs(limited.f - free.f).max() > 1e-3  # the limit changed the answer
-    # Torques that no wrench can reduce (Φ = 0, |t₀| > limit): neither hard nor soft works.
-    impossible = ContactWrenchQP(
+    # Torques that no wrench can reduce (Φ = 0, |t₀| > limit): neither hard nor soft works,
+    # and the QP says so with InfeasibleQP, carrying the hard problem.
+    qp = ContactWrenchQP(
         constraints_of(two_feet), robot.na, torque_limits=np.ones(robot.na), max_iter=100
-    ).solve(0 * phi, np.full(robot.na, 5.0), two_feet.wrench_map, rhs, two_feet.contact_rotations)
-    assert impossible.status == FAILED
-    assert not impossible.solution.found
+    )
+    t0_bad = np.full(robot.na, 5.0)
+    with pytest.raises(InfeasibleQP) as err:
+        qp.solve(0 * phi, t0_bad, two_feet.wrench_map, rhs, two_feet.contact_rotations)
+    assert err.value.problem is qp.last_problem
+    np.testing.assert_array_equal(err.value.problem.u[-robot.na :], 1.0 - t0_bad)
+    hard, soft = qp.last_solutions
+    assert not hard.found and not soft.found and err.value.status == soft.status
 
 
 def test_bad_construction(robot, two_feet):

@@ -215,3 +215,81 @@ def test_a_problem_of_the_wrong_size_raises_invalid_parameter():
     )
     with pytest.raises(InvalidParameter):
         ProxQPSolver(n, 0, n).solve(prob)
+
+
+# ---------------------------------------------------------------- bounded cost
+def badly_scaled_problem():
+    """f ≥ 10⁶ with a Hessian of condition 10¹² and eps_abs = 1e-9: proxsuite cannot converge.
+
+    Each of its outer iterations then spends many inner (Newton) steps: 20 outer iterations
+    took 6428 steps when measured, which is how a cap of 300 once let 357 264 through.
+    """
+    rng = np.random.default_rng(0)
+    n = 12
+    q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    h = q @ np.diag(np.geomspace(1e-4, 1e8, n)) @ q.T
+    g = 1e4 * rng.standard_normal(n)
+    return Problem(
+        h, g, np.zeros((0, n)), np.zeros(0), np.eye(n), np.full(n, 1e6), np.full(n, INFINITY)
+    )
+
+
+def test_the_badly_scaled_problem_needs_many_inner_steps_per_outer_iteration():
+    """Guard for the cap tests: proxsuite's own max_iter caps outer iterations only."""
+    import proxsuite
+
+    p = badly_scaled_problem()
+    qp = proxsuite.proxqp.dense.QP(p.n, 0, p.n)
+    qp.settings.eps_abs, qp.settings.eps_rel, qp.settings.max_iter = 1e-9, 0.0, 20
+    qp.init(p.H, p.g, None, None, p.C, p.l, p.u)
+    qp.solve()
+    assert qp.results.info.iter > 10 * 20  # far more steps than the 20 "iterations" asked
+
+
+@pytest.mark.parametrize("max_iter,max_iter_in", [(300, 10), (100, 1), (60, 59), (1000, 30)])
+def test_the_iteration_cap_bounds_the_total_iterations(max_iter, max_iter_in):
+    solver = ProxQPSolver(12, 0, 12, max_iter=max_iter, max_iter_in=max_iter_in)
+    assert solver.max_iter_outer * (max_iter_in + 1) <= max_iter
+    for _ in range(3):  # cold, then after the reset a failure causes
+        sol = solver.solve(badly_scaled_problem())
+        assert not sol.found and sol.status == "PROXQP_MAX_ITER_REACHED"
+        assert 0 < sol.iterations <= max_iter
+
+
+def test_a_zero_time_limit_stops_after_one_chunk():
+    """The clock is read between chunks of CHUNK_OUTER outer iterations: a limit of 0 s
+    stops after the first chunk whatever the machine's speed (no wall-clock assertion)."""
+    solver = ProxQPSolver(12, 0, 12, max_iter=300, max_iter_in=10, time_limit=0.0)
+    sol = solver.solve(badly_scaled_problem())
+    assert not sol.found and sol.status == "TIME_LIMIT"
+    assert 0 < sol.iterations <= ProxQPSolver.CHUNK_OUTER * (10 + 1)
+
+
+def test_a_generous_time_limit_changes_neither_the_answer_nor_the_cap():
+    rng = np.random.default_rng(5)
+    n = 8
+    h, g = spd(rng, n, cond=1e3), 5 * rng.standard_normal(n)
+    prob = box_problem(np.ones(n), g, -0.2 * np.ones(n), 0.2 * np.ones(n))
+    prob.H = h
+    plain = ProxQPSolver(n, 0, n).solve(prob)
+    chunked = ProxQPSolver(n, 0, n, time_limit=1e6).solve(prob)
+    assert plain.found and chunked.found
+    # both certified to eps_abs = 1e-9 on the KKT residuals of a problem with cond(H) = 1e3
+    np.testing.assert_allclose(chunked.x, plain.x, atol=1e-6)
+    capped = ProxQPSolver(12, 0, 12, max_iter=120, time_limit=1e6).solve(badly_scaled_problem())
+    assert capped.status == "PROXQP_MAX_ITER_REACHED" and capped.iterations <= 120
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"max_iter": 10, "max_iter_in": 10},
+        {"max_iter_in": 0},
+        {"max_iter": 2.5},
+        {"time_limit": -1.0},
+        {"time_limit": float("nan")},
+    ],
+)
+def test_bad_caps_raise(kwargs):
+    with pytest.raises(InvalidParameter):
+        ProxQPSolver(2, 0, 2, **kwargs)

@@ -38,11 +38,11 @@ import pinocchio as pin
 
 from .. import kernels
 from ..constraints.contact_wrench import ContactWrenchConstraint
-from ..exceptions import ChoiceError, ConfigError, InvalidParameter
+from ..exceptions import ChoiceError, ConfigError, InfeasibleQP, InvalidParameter
 from ..model.centroidal import CentroidalState, solve_spd
 from ..model.robot import Robot
 from ..qp.contact_wrench_qp import FAILED, OK, ContactWrenchQP
-from ..qp.problem import Problem
+from ..qp.problem import Problem, Solution
 from ..references.com_trajectories import ComReference, Constant
 from ..tasks.momentum_task import MomentumTask
 from ..tasks.posture_reference import ComConsistentPosture
@@ -63,7 +63,9 @@ class ControllerStatus:
     """What the controller did at its last tick.
 
     Attributes:
-        qp_status: ``"OK"``, ``"SOFT"`` or ``"FAILED"``.
+        qp_status: ``"OK"`` (hard QP solved), ``"SOFT"`` (momentum tracked in least
+            squares) or ``"FAILED"`` (the QP raised :class:`~wbc.exceptions.InfeasibleQP`,
+            or the torques were not finite: the last safe torques were returned).
         momentum_rate_desired: Ḣ*, world axes at the CoM, shape (6,) [N, N·m].
         momentum_rate_achieved: Ḣ(f) = X f + (m g, 0) of the chosen wrenches, shape (6,).
         wrenches: Contact wrenches f, LOCAL_WORLD_ALIGNED, shape (6 n_c,).
@@ -73,7 +75,8 @@ class ControllerStatus:
             the affine torque map), QP (build and solve), torque map (τ = Φ f + t₀, checks;
             with the compiled tick, also the Python around the call: the CoM reference and
             this status).
-        iterations: QP solver iterations.
+        iterations: QP solver iterations of the tick (hard plus soft solve), each solve
+            capped (``qp_max_iter``).
         com: x_com of the state the tick saw, world frame, shape (3,) [m].
         com_error: x_com − x_com^d, world frame, shape (3,) [m].
         joint_error: q_a − q_a^d, shape (na,) [rad].
@@ -116,6 +119,13 @@ class MomentumBalanceController:
             preset's K_d (meaningful with the M̄_j-weighted posture of ``lemma2`` and
             ``default``, where the damping acts per unit inertia). None: the preset's K_d for
             ``classical`` and ``lemma2``, ζ = 1 for ``default``.
+        qp_max_iter: Iteration cap of each contact-wrench QP solve (hard, then soft), so a
+            tick runs at most 2 qp_max_iter solver iterations (:class:`wbc.qp.ProxQPSolver`).
+            The compiled tick's hard solve gets the same outer-loop cap; its inner loop keeps
+            proxsuite's default (1500 per outer iteration).
+        qp_time_limit: Wall-clock cap of each QP solve [s] (None: none, the default, so runs
+            are reproducible; the iteration cap bounds the cost). Applies to the Python
+            solves (with the compiled tick: the soft fallback).
     """
 
     def __init__(
@@ -134,6 +144,8 @@ class MomentumBalanceController:
         posture_damping_ratio: float | None = None,
         welded: bool = False,
         backend: str = "auto",
+        qp_max_iter: int = 300,
+        qp_time_limit: float | None = None,
     ) -> None:
         if law not in LAWS:
             raise ChoiceError("law", law, LAWS)
@@ -204,6 +216,8 @@ class MomentumBalanceController:
             n_contacts=len(surfaces),
             n_consistency=self._n_passive(robot, surfaces),
             torque_limits=robot.torque_limits if torque_limits else None,
+            max_iter=qp_max_iter,
+            time_limit=qp_time_limit,
         )
         data = robot.model.createData()
         self.com_desired0 = pin.centerOfMass(robot.model, data, q_desired).copy()
@@ -302,7 +316,7 @@ class MomentumBalanceController:
             [] if self.welded else [np.array(c.upper, float) for c in constraints],
             np.zeros(0) if qp.torque_limits is None else qp.torque_limits,
             qp.regularization,
-            solver.max_iter,
+            solver.max_iter_outer,  # proxsuite's settings.max_iter (the outer loop)
             solver.eps_abs,
             solver.tolerance,
         )
@@ -465,29 +479,33 @@ class MomentumBalanceController:
         phi_t0 += np.matmul(null, post, out=self._post_out)
         phi, t0 = phi_t0[:, :nc6], phi_t0[:, nc6]
         t_assembly = time.perf_counter()
-        result = self.qp.solve(
-            phi,
-            t0,
-            state.wrench_map,
-            hdot_star - state.gravity_wrench,
-            state.contact_rotations,
-            consistency,
-        )
+        try:
+            result = self.qp.solve(
+                phi,
+                t0,
+                state.wrench_map,
+                hdot_star - state.gravity_wrench,
+                state.contact_rotations,
+                consistency,
+            )
+        except InfeasibleQP:
+            result = None
         previous = self.status
         status = ControllerStatus(
             wrenches=previous.wrenches, momentum_rate_achieved=previous.momentum_rate_achieved
         )
-        status.qp_status = result.status
-        status.solve_time = result.solution.solve_time
-        status.iterations = result.solution.iterations
+        solutions = self.qp.last_solutions
+        status.qp_status = FAILED if result is None else result.status
+        status.solve_time = sum(s.solve_time for s in solutions)
+        status.iterations = sum(s.iterations for s in solutions)
         status.momentum_rate_desired = hdot_star.copy()
         status.com = state.com.copy()
         status.com_error = state.com - x_d
         status.joint_error = q[self.robot.actuated_q] - qa_d
         status.momentum_error = self.momentum_task.error.copy()
         t_qp = time.perf_counter()
-        tau = phi @ result.f + t0
-        if result.status == FAILED or not np.isfinite(tau).all():
+        tau = self._last_tau if result is None else phi @ result.f + t0
+        if result is None or not np.isfinite(tau).all():
             status.qp_status = FAILED
             tau = self._last_tau.copy()
         else:
@@ -558,12 +576,20 @@ class MomentumBalanceController:
             problem.check()  # raises InvalidParameter naming the bad data, as in Python
         status.qp_status = FAILED
         if code == _KERNEL_NOT_FOUND:
-            result = self.qp.solve_soft(problem)
+            self.qp.last_solutions = ()
+            try:
+                result = self.qp.solve_soft(problem)
+            except InfeasibleQP:
+                result = None
+            solutions: tuple[Solution, ...] = self.qp.last_solutions
+            soft = solutions[-1]
+            status.solve_time += soft.solve_time
+            status.iterations += soft.iterations
+            if result is None:
+                return self._last_tau.copy()
             phi, t0 = (np.array(x) for x in self._kernel.torque_map())
             tau = phi @ result.f + t0
-            status.solve_time += result.solution.solve_time
-            status.iterations += result.solution.iterations
-            if result.status != FAILED and np.isfinite(tau).all():
+            if np.isfinite(tau).all():
                 status.qp_status = result.status
                 status.wrenches = result.f.copy()
                 status.momentum_rate_achieved = problem.A[:6] @ result.f + (

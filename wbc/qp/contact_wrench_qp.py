@@ -14,8 +14,10 @@ Hard problem::
 where τ(f) = Φ f + t₀ is the affine torque map of the controller. The rows E f = e appear
 when passive (elastic) joints make some contact wrenches unreachable by any actuator torque.
 When the problem is infeasible the soft problem moves the momentum equality into the cost
-with weight w (status ``SOFT``); when that fails too, the caller keeps its last safe torques
-(status ``FAILED``).
+with weight w (status ``SOFT``); when that fails too, :meth:`ContactWrenchQP.solve` raises
+:class:`~wbc.exceptions.InfeasibleQP` carrying the hard problem, and the caller keeps its last
+safe torques (the controller's status ``FAILED``). Each solve is capped in iterations (and
+optionally in time): see :class:`~wbc.qp.ProxQPSolver`.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..constraints.contact_wrench import ContactWrenchConstraint
-from ..exceptions import InvalidParameter
+from ..exceptions import InfeasibleQP, InvalidParameter
 from .problem import INFINITY, Problem, Solution
 from .proxqp_solver import ProxQPSolver
 
@@ -39,8 +41,10 @@ class WrenchSolution:
     """Result of :meth:`ContactWrenchQP.solve`.
 
     Attributes:
-        status: ``"OK"`` (hard problem solved), ``"SOFT"`` (momentum tracked in least squares),
-            ``"FAILED"`` (no certified solution; ``f`` is not to be used).
+        status: ``"OK"`` (hard problem solved) or ``"SOFT"`` (momentum tracked in least
+            squares). With no certified solution :meth:`ContactWrenchQP.solve` raises
+            :class:`~wbc.exceptions.InfeasibleQP` instead; ``"FAILED"`` is the controller's
+            status for that tick.
         f: Contact wrenches, LOCAL_WORLD_ALIGNED, shape (6 n_c,) [N, N·m].
         solution: The last solver answer (hard or soft problem).
     """
@@ -62,7 +66,11 @@ class ContactWrenchQP:
         torque_limits: |τ| bounds, shape (na,) [N·m], or None for no torque-limit rows.
         regularization: ε, the weight of ‖f‖² relative to ‖τ‖².
         soft_weight: w, the weight of the momentum error in the soft problem.
-        max_iter: proxsuite iteration cap per solve.
+        max_iter: Cap on the iterations of each solve (hard, then soft): a tick costs at most
+            2 max_iter iterations (:class:`~wbc.qp.ProxQPSolver`).
+        max_iter_in: Cap on the inner iterations of one proxsuite outer iteration.
+        time_limit: Wall-clock cap of each solve [s], or None (default: the iteration cap
+            alone bounds the cost, reproducibly).
     """
 
     def __init__(
@@ -76,6 +84,8 @@ class ContactWrenchQP:
         regularization: float = 1e-5,
         soft_weight: float = 1e4,
         max_iter: int = 300,
+        max_iter_in: int = 5,
+        time_limit: float | None = None,
     ) -> None:
         nc = len(constraints) if n_contacts is None else n_contacts
         if nc < 1:
@@ -122,9 +132,12 @@ class ContactWrenchQP:
                     idx[k, half * r : (half + 1) * r] = row * self.n + col
             self._c_index = idx.ravel()
         self.n_consistency = n_consistency
-        self.hard = ProxQPSolver(self.n, 6 + n_consistency, n_in, max_iter=max_iter)
-        self.soft = ProxQPSolver(self.n, n_consistency, n_in, max_iter=max_iter)
+        caps = {"max_iter": max_iter, "max_iter_in": max_iter_in, "time_limit": time_limit}
+        self.hard = ProxQPSolver(self.n, 6 + n_consistency, n_in, **caps)  # type: ignore[arg-type]
+        self.soft = ProxQPSolver(self.n, n_consistency, n_in, **caps)  # type: ignore[arg-type]
         self.last_problem: Problem | None = None
+        #: The solver answers of the last :meth:`solve` (hard, then soft if it ran).
+        self.last_solutions: tuple[Solution, ...] = ()
 
     def problem(
         self,
@@ -183,19 +196,31 @@ class ContactWrenchQP:
         rotations: np.ndarray,
         consistency: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> WrenchSolution:
-        """Solve for the contact wrenches (arguments as in :meth:`problem`)."""
+        """Solve for the contact wrenches (arguments as in :meth:`problem`).
+
+        Raises:
+            InfeasibleQP: Neither the hard nor the soft problem was solved within the caps;
+                ``err.problem`` is the hard problem, ``err.status`` the soft solver's status.
+            InvalidParameter: Non-finite data or a bound l > u (:meth:`Problem.check`).
+        """
         prob = self.problem(phi, t0, wrench_map, rhs, rotations, consistency)
         self.last_problem = prob
+        self.last_solutions = ()
         sol = self.hard.solve(prob)
+        self.last_solutions = (sol,)
         if sol.found:
             return WrenchSolution(OK, sol.x, sol)
         return self.solve_soft(prob)
 
     def solve_soft(self, prob: Problem) -> WrenchSolution:
-        """The soft problem of a hard ``prob`` that was not solved: status SOFT or FAILED.
+        """The soft problem of a hard ``prob`` that was not solved: status SOFT, or raise.
 
         The momentum rows (the first six equalities, X f = Ḣ* − (m g, 0)) move into the
         cost with weight w; the other equalities and the inequalities stay hard.
+
+        Raises:
+            InfeasibleQP: The soft problem was not solved either (``err.problem`` is
+                ``prob``; the soft solver's answer is the last of :attr:`last_solutions`).
         """
         w = self.soft_weight
         wrench_map, rhs = prob.A[:6], prob.b[:6]
@@ -209,6 +234,13 @@ class ContactWrenchQP:
             prob.u,
         )
         sol = self.soft.solve(soft, check=False)
+        self.last_solutions = (*self.last_solutions, sol)
         if sol.found:
             return WrenchSolution(SOFT, sol.x, sol)
-        return WrenchSolution(FAILED, sol.x, sol)
+        raise InfeasibleQP(
+            f"contact-wrench QP: no certified solution, hard or soft (soft solver: "
+            f"{sol.status} after {sol.iterations} iterations, primal residual "
+            f"{sol.primal_residual:.3g})",
+            problem=prob,
+            status=sol.status,
+        )

@@ -8,10 +8,11 @@ from typing import Any
 import numpy as np
 import proxsuite
 
-from ..exceptions import InvalidParameter
+from ..exceptions import InvalidParameter, require_positive
 from .problem import Problem, Solution
 
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+_MAX_ITER = proxsuite.proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED
 _STATUS_NAMES: dict[Any, str] = {}
 """proxsuite status → its name ("PROXQP_SOLVED"), filled as statuses are met."""
 
@@ -32,14 +33,41 @@ class ProxQPSolver:
     MAX_ITER_REACHED (hence the iteration cap) and SOLVED for a box with l > u (hence
     :meth:`Problem.check`).
 
+    Bounded cost: proxsuite's ``settings.max_iter`` caps its *outer* (proximal) loop only;
+    each outer iteration runs up to ``settings.max_iter_in`` (default 1500) semi-smooth Newton
+    steps, and ``results.info.iter`` (what :attr:`Solution.iterations` reports) counts those
+    steps. A cap of 300 "iterations" left as ``max_iter`` therefore allowed 300 × 1501 Newton
+    steps (357 264 were measured, ≈ 2 s, on a badly scaled soft contact QP). Here
+    ``max_iter`` caps the reported total: the inner loop gets ``max_iter_in`` steps, and
+    proxsuite is called with ⌊budget / (max_iter_in + 1)⌋ outer iterations (it adds at most
+    max_iter_in + 1 steps per outer iteration), then, while it stops on that cap with budget
+    left, called again from its own result with what remains. So
+    ``Solution.iterations ≤ max_iter`` always. A well-posed contact QP needs 1–5 steps.
+
+    ``time_limit`` adds a wall-clock cap: the solve then runs in chunks of
+    :attr:`CHUNK_OUTER` outer iterations, each warm-started from the previous chunk, and stops
+    with status ``"TIME_LIMIT"`` once the elapsed time exceeds the limit (checked between
+    chunks, so the overshoot is at most one chunk: ≤ CHUNK_OUTER (max_iter_in + 1) steps).
+    It is off by default: a wall-clock cap makes results depend on the machine's load, the
+    iteration cap bounds the cost deterministically.
+
     Args:
         n: Number of variables.
         n_eq: Number of equality rows.
         n_in: Number of inequality rows.
         eps_abs: Absolute tolerance on the KKT residuals.
-        max_iter: Iteration cap.
+        max_iter: Cap on the total number of (inner) iterations of one solve.
         tolerance: Largest primal residual accepted by our own check.
+        max_iter_in: Cap on the inner iterations of one outer iteration.
+        time_limit: Wall-clock cap of one solve [s], or None for none.
+
+    Raises:
+        InvalidParameter: ``max_iter < max_iter_in + 1``, ``max_iter_in < 1``, or a
+            ``time_limit`` that is not a number ≥ 0.
     """
+
+    #: Outer iterations per chunk when a time limit is set.
+    CHUNK_OUTER = 2
 
     def __init__(
         self,
@@ -50,11 +78,29 @@ class ProxQPSolver:
         eps_abs: float = 1e-9,
         max_iter: int = 200,
         tolerance: float = 1e-6,
+        max_iter_in: int = 5,
+        time_limit: float | None = None,
     ) -> None:
         self.n, self.n_eq, self.n_in = n, n_eq, n_in
         self.tolerance = tolerance
         self.eps_abs = eps_abs
+        if isinstance(max_iter_in, bool) or not isinstance(max_iter_in, int) or max_iter_in < 1:
+            raise InvalidParameter("max_iter_in", max_iter_in, "must be an integer >= 1")
+        if (
+            isinstance(max_iter, bool)
+            or not isinstance(max_iter, int)
+            or max_iter < max_iter_in + 1
+        ):
+            raise InvalidParameter(
+                "max_iter", max_iter, f"must be an integer >= max_iter_in + 1 = {max_iter_in + 1}"
+            )
+        if time_limit is not None:
+            time_limit = require_positive("time_limit", time_limit, allow_zero=True)
         self.max_iter = max_iter
+        self.max_iter_in = max_iter_in
+        #: proxsuite's outer-loop cap, so that max_iter_outer × (max_iter_in + 1) ≤ max_iter.
+        self.max_iter_outer = max_iter // (max_iter_in + 1)
+        self.time_limit = time_limit
         self._initialized = False
         self._qp: Any = None
         self.reset()
@@ -80,20 +126,21 @@ class ProxQPSolver:
             qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
             qp.init(problem.H, problem.g, problem.A, problem.b, problem.C, problem.l, problem.u)
             self._initialized = True
-            qp.solve()
+            iterations, timed_out = self._run(qp, start)
             qp.settings.initial_guess = (
                 proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
             )
         else:
             qp.update(problem.H, problem.g, problem.A, problem.b, problem.C, problem.l, problem.u)
-            qp.solve()
+            iterations, timed_out = self._run(qp, start)
         elapsed = time.perf_counter() - start
         info = qp.results.info
         x = np.array(qp.results.x)
         raw_status = info.status
-        status = _status_name(raw_status)
+        status = "TIME_LIMIT" if timed_out else _status_name(raw_status)
         if not np.isfinite(x).all():
-            return Solution(False, "NON_FINITE", x, int(info.iter), elapsed, np.inf)
+            self.reset()
+            return Solution(False, "NON_FINITE", x, iterations, elapsed, np.inf)
         residual = max(problem.equality_residual(x), problem.inequality_violation(x))
         solved = raw_status == _SOLVED
         found = solved and residual <= self.tolerance
@@ -101,7 +148,41 @@ class ProxQPSolver:
             status = "RESIDUAL_TOO_LARGE"
         if not found:
             self.reset()
-        return Solution(found, status, x, int(info.iter), elapsed, residual)
+        return Solution(found, status, x, iterations, elapsed, residual)
+
+    def _run(self, qp: Any, start: float) -> tuple[int, bool]:
+        """Run proxsuite under the caps; return (total inner iterations, stopped by the clock).
+
+        Each call to proxsuite gets as many outer iterations as the remaining budget allows
+        in the worst case (⌊budget / (max_iter_in + 1)⌋, at most CHUNK_OUTER with a time
+        limit); while it stops on its outer cap with budget left, the solve continues from
+        its own result (warm start), so the budget is used but never exceeded.
+        """
+        limit = self.time_limit
+        settings = qp.settings
+        first = settings.initial_guess
+        per_outer = self.max_iter_in + 1
+        budget = self.max_iter
+        iterations = 0
+        timed_out = False
+        while True:
+            outer = budget // per_outer
+            if limit is not None:
+                outer = min(outer, self.CHUNK_OUTER)
+            settings.max_iter = outer
+            qp.solve()
+            used = int(qp.results.info.iter)
+            iterations += used
+            budget -= used
+            settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            if qp.results.info.status != _MAX_ITER or budget < per_outer:
+                break
+            if limit is not None and time.perf_counter() - start > limit:
+                timed_out = True
+                break
+        settings.max_iter = self.max_iter_outer
+        settings.initial_guess = first
+        return iterations, timed_out
 
     def reset(self) -> None:
         """Forget the warm start (the next solve starts cold)."""
@@ -110,6 +191,7 @@ class ProxQPSolver:
         settings = self._qp.settings
         settings.eps_abs = self.eps_abs
         settings.eps_rel = 0.0
-        settings.max_iter = self.max_iter
+        settings.max_iter = self.max_iter_outer
+        settings.max_iter_in = self.max_iter_in
         settings.verbose = False
         settings.compute_timings = False
