@@ -64,7 +64,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
             result = run_balance(spec, keep_series=True, viewer=viewer)
             logs[law] = result.series
-            status = "diverged" if result.diverged else "bounded"
+            status = "bounded" if result.bounded else "not bounded"
             print(f"{name} {law}: {status}, max joint error {result.joint_error_max_rad:.4f} rad")
         path = out / f"{name}.png"
         plot_comparison(logs, path, log_scale=True)

@@ -24,6 +24,7 @@ def test_balance_writes_the_summary_json(tmp_path, capsys):
     assert code == 0
     result = json.loads(out.read_text())
     assert set(result) >= BALANCE_KEYS
+    assert result["bounded"] is True
     assert result["diverged"] is False and result["fell"] is False
     assert result["qp_status_counts"] == {"OK": 500}
     assert result["com_rms_m"] < 1e-3

@@ -102,7 +102,7 @@ def _cmd_balance(args: argparse.Namespace) -> int:
         print(f"plot written to {args.plot}")
     if viewer is not None:
         viewer.close()
-    return 1 if (result.diverged or result.fell) else 0
+    return 0 if result.bounded else 1
 
 
 def _print_summary(result: Any) -> None:
@@ -121,12 +121,26 @@ def _print_summary(result: Any) -> None:
             f"{result.foot_slip_max_m * 1e3:.3f} / {result.foot_lift_max_m * 1e3:.3f} mm",
         ),
         ("QP statuses", ", ".join(f"{k}={v}" for k, v in sorted(result.qp_status_counts.items()))),
-        ("median controller tick", f"{result.tick_median_us:.0f} µs"),
+        (
+            "controller tick median / p99.9 / max",
+            f"{result.tick_median_us:.0f} / {result.tick_p999_us:.0f} / "
+            f"{result.tick_max_us:.0f} µs",
+        ),
         ("real-time factor", f"{result.realtime_factor:.2f}"),
         (
-            "fell / diverged",
-            f"{result.fell} / {result.diverged}"
+            "fell",
+            f"{result.fell}"
+            + (f" at t={result.fell_at_s:.3f} s ({result.fall_cause})" if result.fell else ""),
+        ),
+        (
+            "diverged",
+            f"{result.diverged}"
             + (f" at t={result.diverged_at_s:.3f} s" if result.diverged else ""),
+        ),
+        (
+            "joint error > 1 rad",
+            f"{result.joint_error_stop}"
+            + (f" at t={result.joint_error_stop_at_s:.3f} s" if result.joint_error_stop else ""),
         ),
     ]
     width = max(len(k) for k, _ in rows)

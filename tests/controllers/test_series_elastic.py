@@ -114,7 +114,7 @@ def test_closed_loop_tends_to_the_rigid_one_as_k_grows(rigid):
     for k in (50.0, 500.0, 5000.0):
         robot = build_robot_for(spec(k))
         result = run_balance(spec(k), robot=robot, keep_series=True)
-        assert not result.diverged and set(result.qp_status_counts) == {"OK"}
+        assert result.bounded and set(result.qp_status_counts) == {"OK"}
         mapper = SeriesElasticController(robot, momentum_balance(rigid, TWO))
         zero = np.zeros(robot.nv)
         link = np.array([mapper.rigid_state(q, zero)[0][7:] for q in result.series["q"]])
@@ -139,11 +139,11 @@ def test_steered_springs_balance_on_frictional_feet_where_passive_ones_fail():
         )  # fmt: skip
 
     steered = run_balance(spec("rigid-equivalent"), progress=False)
-    assert not (steered.fell or steered.diverged)
+    assert steered.bounded
     assert set(steered.qp_status_counts) == {"OK"}
     assert steered.com_rms_m < 5e-4 and steered.foot_slip_max_m < 1e-4
     passive = run_balance(spec("passive"), progress=False)
-    assert passive.diverged or passive.fell
+    assert not passive.bounded
     assert passive.qp_status_counts.get("SOFT", 0) > 0
 
 

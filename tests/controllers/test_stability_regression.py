@@ -195,13 +195,13 @@ def test_literal_lemma2_loses_its_equilibrium_under_a_small_lateral_sinusoid():
     0.3 Hz lateral CoM sinusoid on one foot (its equilibrium disappears beyond about a
     millimetre of lateral offset). This must keep failing with the literal law..."""
     result = _sinusoid("left-foot", 0.005, 0.3, "rigid", law="lemma2", duration=8.0)
-    assert result.diverged
+    assert result.joint_error_stop and not result.bounded
 
 
 def test_default_law_follows_the_same_small_sinusoid():
     """... and keep passing with the default law, in the same setting."""
     result = _sinusoid("left-foot", 0.005, 0.3, "rigid", duration=8.0)
-    assert not result.diverged and result.com_rms_m < 5e-4
+    assert result.bounded and result.com_rms_m < 5e-4
 
 
 CASES = [
@@ -216,7 +216,7 @@ CASES = [
 @pytest.mark.parametrize("contacts,amplitude,frequency,sim", CASES)
 def test_default_law_tracks_com_sinusoids_for_30_s(contacts, amplitude, frequency, sim):
     r = _sinusoid(contacts, amplitude, frequency, sim)
-    assert not r.diverged and not r.fell
+    assert r.bounded
     assert r.duration_s == pytest.approx(30.0)
     assert r.com_rms_m < 5e-3
     assert r.joint_error_max_rad < 0.2
@@ -238,7 +238,7 @@ def elastic_run(k, sim, law="rigid-equivalent", duration=30.0):
 
 
 def assert_balances(result):
-    assert not (result.fell or result.diverged)
+    assert result.bounded
     assert set(result.qp_status_counts) == {"OK"}
     assert result.com_rms_m < 5e-3
     assert result.foot_slip_max_m < 1e-3 and result.foot_lift_max_m < 1e-3

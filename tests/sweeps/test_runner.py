@@ -67,7 +67,7 @@ def test_serial_rows_are_complete_and_deterministic(serial_rows):
     for row in serial_rows:
         assert row["error"] == ""
         assert set(METRIC_FIELDS) <= set(row)
-        assert row["bounded"] is (not (row["diverged"] or row["fell"]))
+        assert row["bounded"] is (not (row["diverged"] or row["fell"] or row["joint_error_stop"]))
         counts = json.loads(row["qp_status_counts"])
         assert sum(counts.values()) == round(row["duration_s"] / 1e-3)
         assert row["qp_not_ok"] == sum(v for k, v in counts.items() if k != "OK")

@@ -32,6 +32,7 @@ from ..model.robot import Robot
 from ..references.com_trajectories import Constant, Sinusoid
 from ..simulation.run import progress_bar
 from ..simulation.simulator import Simulator
+from .outcomes import FALL_WATCH_S, JOINT_ERROR_STOP_RAD, FallDetector
 
 CONTACT_SETS = ("two-feet", "left-foot")
 SIMULATORS = ("rigid", "frictional")
@@ -167,13 +168,23 @@ class BalanceResult:
         com_max_m: Max of the same [m].
         joint_error_max_rad: Max ‖q_a − q_a^d‖ over the run [rad].
         momentum_error_max: Max ‖H̃‖ over the run.
-        fell: The CoM dropped by more than 30 % of its initial height.
-        diverged: The simulation blew up, or the joint error exceeded 1 rad.
-        diverged_at_s: Time of divergence [s], or None.
+        fell: The robot fell (:mod:`wbc.experiments.outcomes`: CoM or base dropped, a stance
+            sole lost, a non-foot body on the ground); the run stops there.
+        fell_at_s: Time of the fall [s], or None.
+        fall_cause: ``"com_drop"``, ``"base_drop"``, ``"contact_lost"``,
+            ``"body_on_ground"``, or ``""``.
+        diverged: The simulation blew up (non-finite state or runaway velocity).
+        diverged_at_s: Time of the blow-up [s], or None.
+        joint_error_stop: The joint error passed 1 rad (the controller lost its posture); the
+            run went on for ``outcomes.FALL_WATCH_S`` to see a fall, then stopped.
+        joint_error_stop_at_s: When the joint error passed 1 rad [s], or None.
         qp_status_counts: Number of ticks per QP status.
+        qp_iterations_max: Most QP solver iterations in one tick (hard plus soft solve).
         foot_slip_max_m: Largest horizontal displacement of a stance sole [m].
         foot_lift_max_m: Largest height of a stance sole's origin above its start [m].
         tick_median_us: Median controller tick [µs].
+        tick_p999_us: 99.9th percentile of the controller tick [µs] (machine-dependent).
+        tick_max_us: Worst controller tick [µs] (machine-dependent: includes descheduling).
         realtime_factor: Simulated time over wall-clock time of the closed loop.
         duration_s: Simulated time actually run [s].
         spec: The experiment.
@@ -184,21 +195,34 @@ class BalanceResult:
     joint_error_max_rad: float
     momentum_error_max: float
     fell: bool
+    fell_at_s: float | None
+    fall_cause: str
     diverged: bool
     diverged_at_s: float | None
+    joint_error_stop: bool
+    joint_error_stop_at_s: float | None
     qp_status_counts: dict[str, int]
+    qp_iterations_max: int
     foot_slip_max_m: float
     foot_lift_max_m: float
     tick_median_us: float
+    tick_p999_us: float
+    tick_max_us: float
     realtime_factor: float
     duration_s: float
     spec: dict[str, Any]
     series: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
+    @property
+    def bounded(self) -> bool:
+        """Neither fell, diverged nor stopped on the joint error."""
+        return not (self.fell or self.diverged or self.joint_error_stop)
+
     def to_json(self) -> dict[str, Any]:
-        """The metrics as JSON-ready values (no time series)."""
+        """The metrics as JSON-ready values (no time series), with ``bounded``."""
         out = asdict(self)
         out.pop("series")
+        out["bounded"] = self.bounded
         return out
 
 
@@ -357,7 +381,12 @@ def run_balance(
     mom_err = np.zeros(n)
     ticks = np.zeros(n)
     com_z = np.zeros(n)
+    iterations = np.zeros(n, dtype=int)
     statuses: Counter[str] = Counter()
+    falls = FallDetector(robot, contacts, sim.q)
+    fell_at: float | None = None
+    fall_cause = ""
+    joint_stop_at: float | None = None
     model, data = robot.model, robot.model.createData()
     feet_ids = [robot.contact(c).frame_id for c in contacts]
     pin.framesForwardKinematics(model, data, sim.q)
@@ -404,6 +433,7 @@ def run_balance(
                 com_z[k] = com[2]
             mom_err[k] = np.linalg.norm(status.momentum_error)
             ticks[k] = status.tick_time
+            iterations[k] = status.iterations
             if k % 10 == 0:
                 pin.framesForwardKinematics(model, data, sim.q)
                 for f, p0 in zip(feet_ids, feet0, strict=True):
@@ -429,8 +459,15 @@ def run_balance(
             if bar is not None and k % 100 == 99:
                 bar.n = round(sim.time, 3)
                 bar.set_postfix_str(f"RTF={sim.time / (time.perf_counter() - start):.2f}")
-            if joint_err[k] > 1.0:
-                diverged_at = t
+            if k % 10 == 0 or falls.com_dropped(com_z[k]):
+                fall_cause = falls.check(q)
+                if fall_cause:
+                    fell_at = t
+                    k += 1
+                    break
+            if joint_stop_at is None and joint_err[k] > JOINT_ERROR_STOP_RAD:
+                joint_stop_at = t
+            if joint_stop_at is not None and t >= joint_stop_at + FALL_WATCH_S:
                 k += 1
                 break
         else:
@@ -448,13 +485,20 @@ def run_balance(
         com_max_m=float(settled.max()),
         joint_error_max_rad=float(joint_err[:ran].max()),
         momentum_error_max=float(mom_err[:ran].max()),
-        fell=bool(com_z[:ran].min() < 0.7 * com_z[0]),
+        fell=fell_at is not None,
+        fell_at_s=fell_at,
+        fall_cause=fall_cause,
         diverged=diverged_at is not None,
         diverged_at_s=diverged_at,
+        joint_error_stop=joint_stop_at is not None,
+        joint_error_stop_at_s=joint_stop_at,
         qp_status_counts=dict(statuses),
+        qp_iterations_max=int(iterations[:ran].max()),
         foot_slip_max_m=slip,
         foot_lift_max_m=lift,
         tick_median_us=float(np.median(ticks[:ran]) * 1e6),
+        tick_p999_us=float(np.percentile(ticks[:ran], 99.9) * 1e6),
+        tick_max_us=float(ticks[:ran].max() * 1e6),
         realtime_factor=float(ran * spec.dt / wall) if wall > 0 else math.inf,
         duration_s=float(ran * spec.dt),
         spec=asdict(spec),

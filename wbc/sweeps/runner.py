@@ -23,14 +23,17 @@ from ..exceptions import ChoiceError, MissingDependency
 from .spec import SweepSpec, resolve_parameters
 
 #: Columns that depend on the machine and its load, not on the physics.
-TIMING_FIELDS = ("tick_median_us", "realtime_factor", "wall_s")
+TIMING_FIELDS = ("tick_median_us", "tick_p999_us", "tick_max_us", "realtime_factor", "wall_s")
 
 #: Metric columns of a row, in order (after ``run``, the swept parameters and ``error``).
 METRIC_FIELDS = (
     "bounded",
     "fell",
+    "fall_cause",
     "diverged",
     "diverged_at_s",
+    "joint_error_stop",
+    "joint_error_stop_at_s",
     "com_rms_m",
     "com_max_m",
     "joint_error_max_rad",
@@ -40,6 +43,7 @@ METRIC_FIELDS = (
     "push_impulse_Ns",
     "qp_not_ok",
     "qp_status_counts",
+    "qp_iterations_max",
     "duration_s",
     *TIMING_FIELDS,
 )
@@ -67,7 +71,8 @@ def run_point(point: Mapping[str, Any]) -> dict[str, Any]:
     Returns:
         The point's entries, then ``error`` ("" or ``"ExceptionType: message"``), then the
         :data:`METRIC_FIELDS` (None where the run raised). ``bounded`` is true when the run
-        neither diverged nor fell. ``qp_not_ok`` counts ticks whose QP status was not "OK";
+        neither fell, diverged nor stopped on the joint error. ``qp_not_ok`` counts ticks
+        whose QP status was not "OK";
         ``qp_status_counts`` is a JSON object; ``push_impulse_Ns`` = ‖F‖·duration [N·s].
     """
     from ..experiments.balance import BalanceSpec, run_balance
@@ -90,7 +95,7 @@ def run_point(point: Mapping[str, Any]) -> dict[str, Any]:
     counts = dict(sorted(result.qp_status_counts.items()))
     row["qp_status_counts"] = json.dumps(counts)
     row["qp_not_ok"] = int(sum(v for k, v in counts.items() if k != "OK"))
-    row["bounded"] = not (result.diverged or result.fell)
+    row["bounded"] = result.bounded
     row["push_impulse_Ns"] = math.hypot(*spec.push_force) * spec.push_duration
     row["wall_s"] = time.perf_counter() - start
     return row

@@ -1,0 +1,118 @@
+"""What ended a balancing run: a fall, a blow-up, or the joint-error stop.
+
+Three separate outcomes (a run may have none, then it is *bounded*):
+
+* **fell**: the robot fell, seen on the true model at the true state: the CoM or the base
+  dropped below :data:`DROP_FRACTION` of its initial height (``"com_drop"``,
+  ``"base_drop"``), a stance sole lifted by more than :data:`SOLE_LIFT_M` or tilted by more
+  than :data:`SOLE_TILT_RAD` (``"contact_lost"``), or a body other than the feet came within
+  :data:`GROUND_CLEARANCE_M` of the ground (``"body_on_ground"``).
+* **diverged**: the simulation itself blew up (non-finite state, or a velocity beyond the
+  simulator's ``max_velocity``: :class:`~wbc.exceptions.SimulationDiverged`).
+* **joint-error stop**: ‖q_a − q_a^d‖ passed :data:`JOINT_ERROR_STOP_RAD`; the controller has
+  lost its posture. The run goes on for :data:`FALL_WATCH_S` more to see whether the robot
+  falls, then stops.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from ..model.robot import Robot
+
+DROP_FRACTION = 0.7
+"""Fall when the CoM or base height is below this fraction of its initial value [-]."""
+SOLE_LIFT_M = 0.02
+"""Contact lost when a stance sole's origin rises this much above its start [m]."""
+SOLE_TILT_RAD = 0.35
+"""Contact lost when a stance sole's normal tilts this much from its start [rad] (20°)."""
+GROUND_CLEARANCE_M = 0.03
+"""A non-foot body touches the ground when a frame of it is this close to the ground [m]."""
+FOOT_RADIUS_M = 0.15
+"""Joints within this distance of a contact frame at the start belong to the foot [m]."""
+JOINT_ERROR_STOP_RAD = 1.0
+"""The joint-error stop: ‖q_a − q_a^d‖ above this [rad]."""
+FALL_WATCH_S = 1.0
+"""After the joint-error stop fires, the run continues this long to see a fall [s]."""
+
+
+class FallDetector:
+    """Decides, from the true configuration, whether and how the robot fell.
+
+    The ground height is the lowest declared sole's height at the start. "Foot" bodies (which
+    may touch the ground) are the parent joints of every declared contact frame and their
+    ancestors whose origin lies within :data:`FOOT_RADIUS_M` of that frame at the start.
+
+    Args:
+        robot: The true (simulated) robot.
+        contacts: The stance contacts of the run (their soles must stay on the ground).
+        q0: The initial configuration, shape (nq,).
+    """
+
+    def __init__(self, robot: Robot, contacts: Sequence[str], q0: np.ndarray) -> None:
+        self.model = robot.model
+        self.data = self.model.createData()
+        model, data = self.model, self.data
+        pin.framesForwardKinematics(model, data, q0)
+        self.sole_ids = [robot.contact(c).frame_id for c in contacts]
+        self.sole0 = [data.oMf[f].copy() for f in self.sole_ids]
+        declared = [data.oMf[robot.contact(c).frame_id] for c in robot.contacts]
+        #: Height of the ground [m]: the lowest declared sole at the start.
+        self.ground_z = min(float(p.translation[2]) for p in declared)
+        self.com_z0 = float(pin.centerOfMass(model, data, q0)[2])
+        self.base_z0 = float(data.oMi[1].translation[2]) if robot.floating_base else np.inf
+        foot: set[int] = {0}
+        for c in robot.contacts:
+            fid = robot.contact(c).frame_id
+            parent = int(model.frames[fid].parentJoint)
+            j = parent
+            while j > 0:
+                near = np.linalg.norm(data.oMi[j].translation - data.oMf[fid].translation)
+                if j != parent and near > FOOT_RADIUS_M:
+                    break
+                foot.add(j)
+                j = int(model.parents[j])
+        #: Frames and joints of the non-foot bodies, whose origins must stay off the ground.
+        self.watched_frames = [i for i, f in enumerate(model.frames) if f.parentJoint not in foot]
+        self.watched_joints = [j for j in range(1, model.njoints) if j not in foot]
+
+    def com_dropped(self, com_z: float) -> bool:
+        """True when the CoM height [m] is below DROP_FRACTION of its initial value."""
+        return com_z < DROP_FRACTION * self.com_z0
+
+    def check(self, q: np.ndarray) -> str:
+        """The first cause of a fall at configuration q, shape (nq,), or "" when standing."""
+        causes = self.causes(q)
+        return causes[0] if causes else ""
+
+    def causes(self, q: np.ndarray) -> tuple[str, ...]:
+        """Every cause of a fall at configuration q, shape (nq,), in this order.
+
+        ``"com_drop"``, ``"base_drop"``, ``"contact_lost"``, ``"body_on_ground"``; empty
+        when the robot stands.
+        """
+        model, data = self.model, self.data
+        pin.framesForwardKinematics(model, data, q)
+        found = []
+        if self.com_dropped(float(pin.centerOfMass(model, data, q, False)[2])):
+            found.append("com_drop")
+        if data.oMi[1].translation[2] < DROP_FRACTION * self.base_z0:
+            found.append("base_drop")
+        for f, start in zip(self.sole_ids, self.sole0, strict=True):
+            now = data.oMf[f]
+            lift = now.translation[2] - start.translation[2]
+            cos_tilt = float(now.rotation[:, 2] @ start.rotation[:, 2])
+            if lift > SOLE_LIFT_M or cos_tilt < math.cos(SOLE_TILT_RAD):
+                found.append("contact_lost")
+                break
+        floor = self.ground_z + GROUND_CLEARANCE_M
+        low = any(data.oMi[j].translation[2] < floor for j in self.watched_joints) or any(
+            data.oMf[i].translation[2] < floor for i in self.watched_frames
+        )
+        if low:
+            found.append("body_on_ground")
+        return tuple(found)
