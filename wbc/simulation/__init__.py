@@ -1,9 +1,11 @@
-"""Fixed-step simulation: contacts, passive elastic joints, sensors/actuators, runs, configs."""
+"""Fixed-step simulation: contacts, elastic joints, sensors/actuators and their imperfections, runs."""
 
+from .actuation import ActuatorModel
 from .config import load_simulation
 from .contact_models import CONTACT_MODELS
 from .disturbances import Push
 from .expressions import evaluate
+from .measurement import Measured, MeasurementModel
 from .run import Controller, Log, run
 from .sensors import SENSOR_PATTERNS
 from .simulator import Simulator
@@ -11,8 +13,11 @@ from .simulator import Simulator
 __all__ = [
     "CONTACT_MODELS",
     "SENSOR_PATTERNS",
+    "ActuatorModel",
     "Controller",
     "Log",
+    "Measured",
+    "MeasurementModel",
     "Push",
     "Simulator",
     "evaluate",

@@ -35,6 +35,7 @@ from ..exceptions import (
     require_positive,
 )
 from ..model.robot import Robot
+from .actuation import Actuator, ActuatorModel
 from .contact_models import (
     CONTACT_MODELS,
     FrictionalContact,
@@ -42,6 +43,7 @@ from .contact_models import (
     RigidContact,
 )
 from .disturbances import Push, make_push, push_generalized_force
+from .measurement import Measured, MeasurementModel, Sensors
 from .sensors import SENSOR_PATTERNS, SensorSet, actuator_paths
 
 
@@ -69,6 +71,12 @@ class Simulator:
             to round-off and ADMM tolerance); "auto" (default) uses the kernel when it is
             importable. Periods during which a push is active always run in Python.
             :attr:`backend` says which one is in use.
+        actuator: Torque-loop lag, gain errors and joint friction
+            (:mod:`wbc.simulation.actuation`), applied in :meth:`actuate` above the engine;
+            None (default): ideal torque sources.
+        measurement: Sensor noise, quantization, biases and delay
+            (:mod:`wbc.simulation.measurement`), applied by :meth:`measure`; None
+            (default): :meth:`measure` returns the true state.
 
     Raises:
         InvalidParameter: dt, substeps or max_velocity not positive, gravity not (3,) finite.
@@ -95,6 +103,8 @@ class Simulator:
         max_velocity: float = 1e3,
         clip_torques: bool = True,
         backend: str = "auto",
+        actuator: ActuatorModel | None = None,
+        measurement: MeasurementModel | None = None,
     ) -> None:
         self.robot = robot
         self.dt = require_positive("dt", dt)
@@ -162,6 +172,18 @@ class Simulator:
         self._v_out = np.zeros(model.nv)
         self._wrench_flat = self._contact.wrenches.reshape(-1)
         self._kernel_synced = False
+        #: The actuator model's state (None: ideal torque sources).
+        self.actuation = (
+            None if actuator is None or actuator.ideal else Actuator(actuator, robot.na, self.dt)
+        )
+        #: The measurement model's state (None: perfect sensors).
+        self.measurement = (
+            None
+            if measurement is None or measurement.ideal
+            else Sensors(measurement, robot, len(declared))
+        )
+        self._measured: Measured | None = None
+        self._minv_data = model.createData()
         self.reset()
 
     def _make_kernel(self, backend: str) -> Any:
@@ -213,6 +235,11 @@ class Simulator:
         self.iterations = 0
         self._contact.reset(q)
         self._wrenches = self._contact.wrenches
+        if self.actuation is not None:
+            self.actuation.reset()
+        if self.measurement is not None:
+            self.measurement.reset()
+        self._measured = None
         if self._kernel is not None:
             self._kernel.reset()
             self._contact.sync_kernel(self._kernel)
@@ -331,6 +358,24 @@ class Simulator:
         """Values of the registered sensors at the current state, in registration order."""
         return self.sensors.read()
 
+    def measure(self) -> Measured:
+        """What the robot's sensors report this control period (a copy).
+
+        Without a measurement model, the true state and wrenches. With one, the noisy,
+        quantized, biased sample taken ``delay_ticks`` periods ago. Repeated calls within one
+        period return the same sample (the delay line advances once per period).
+        """
+        if self._measured is not None and self._measured.time == self.time:
+            m = self._measured
+        elif self.measurement is None:
+            m = Measured(self.q, self.v, self._wrenches.copy(), self.time)
+        else:
+            sample = self.measurement.sample(self._q, self._v, self._wrenches, self.time)
+            m = self.measurement.push(sample)
+            m = Measured(m.q, m.v, m.wrenches, self.time)
+        self._measured = m
+        return Measured(m.q.copy(), m.v.copy(), m.wrenches.copy(), m.time)
+
     def read(self, path: str) -> float:
         """Value of one sensor path at the current state (without registering it)."""
         return float(self.sensors.read([self.sensors.parse(path)])[0])
@@ -393,11 +438,19 @@ class Simulator:
         if not np.isfinite(cmd).all():
             raise InvalidParameter("u", u, "must be finite (no NaN or inf)")
         lim = self.torque_limits
+        actuator = self.actuation
+        if actuator is not None:
+            cmd = actuator.motor_torque(cmd)
         applied = np.minimum(np.maximum(cmd, -lim), lim)  # = np.clip, without its overhead
         self.clipped = applied != cmd
         if np.count_nonzero(self.clipped):
             self.clip_count += 1
         self._u = applied
+        if actuator is not None and actuator.model.has_friction:
+            pin.computeMinverse(self.model, self._minv_data, self._q)
+            mobility = np.diag(self._minv_data.Minv)[self._actuated_v]
+            v_joint = self._v[self._actuated_v]
+            applied = applied + actuator.friction_torque(v_joint, applied, mobility)
         self._advance(applied)
         return None
 
