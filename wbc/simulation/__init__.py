@@ -1,4 +1,4 @@
-"""Fixed-step simulation: contacts, elastic joints, sensors/actuators and their imperfections, runs."""
+"""Fixed-step simulation: contacts, elastic joints, sensors, actuators and their flaws, runs."""
 
 from .actuation import ActuatorModel
 from .config import load_simulation
