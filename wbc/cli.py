@@ -45,6 +45,36 @@ def _json_default(value: Any) -> Any:
     raise TypeError(f"not JSON serializable: {type(value).__name__}")
 
 
+#: ``wbc balance`` options of the hardware imperfections (BalanceSpec fields) and their units.
+HARDWARE_OPTIONS = {
+    "mass_spread": "per-link mass factors of the controller's model in [1-s, 1+s]",
+    "torque_lag": "torque-loop time constant [s]",
+    "gain_spread": "per-joint torque gain factors in [1-s, 1+s]",
+    "coulomb_friction": "joint Coulomb friction [N·m]",
+    "viscous_friction": "joint viscous friction [N·m·s/rad]",
+    "encoder_noise": "encoder noise std [rad]",
+    "encoder_resolution": "encoder quantum [rad]",
+    "velocity_noise": "joint velocity noise std [rad/s]",
+    "base_position_noise": "base position estimate noise std [m]",
+    "base_orientation_noise": "base orientation estimate noise std [rad]",
+    "base_velocity_noise": "base twist estimate noise std [m/s, rad/s]",
+    "ft_force_noise": "feet F/T force noise std [N]",
+    "ft_torque_noise": "feet F/T torque noise std [N·m]",
+    "ft_force_bias": "feet F/T force bias half-range [N]",
+    "ft_torque_bias": "feet F/T torque bias half-range [N·m]",
+    "delay_ticks": "control periods between measuring and actuating",
+    "error_seed": "seed of the random model errors, gains and noise",
+}
+
+
+def _hardware_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The BalanceSpec fields given on the command line (the others keep their defaults)."""
+    out = {n: getattr(args, n) for n in HARDWARE_OPTIONS if getattr(args, n) is not None}
+    if args.body_com_offset:
+        out["body_com_offsets"] = [[link, *xyz] for link, *xyz in args.body_com_offset]
+    return out
+
+
 def _cmd_balance(args: argparse.Namespace) -> int:
     from .experiments.balance import BalanceSpec, build_robot_for, run_balance
 
@@ -61,6 +91,7 @@ def _cmd_balance(args: argparse.Namespace) -> int:
         seed=args.seed,
         elastic_ankles=args.elastic_ankles,
         elastic_law=args.elastic_law,
+        **_hardware_options(args),
     )
     robot = build_robot_for(spec, geometry=bool(args.viz or args.record))
     viewer = None
@@ -230,6 +261,20 @@ def build_parser() -> argparse.ArgumentParser:
         choices=ELASTIC_LAWS,
         default="rigid-equivalent",
         help="steer the springs (rigid-equivalent) or treat them as passive joints",
+    )
+    hw = bal.add_argument_group(
+        "hardware imperfections", "all off by default (see wbc.experiments.hardware)"
+    )
+    for name, unit in HARDWARE_OPTIONS.items():
+        kind = int if name in ("delay_ticks", "error_seed") else float
+        hw.add_argument(f"--{name.replace('_', '-')}", type=kind, default=None, help=unit)
+    hw.add_argument(
+        "--body-com-offset",
+        nargs=4,
+        action="append",
+        metavar=("LINK", "DX", "DY", "DZ"),
+        default=None,
+        help="move a link's CoM in the controller's model, link frame [m] (repeatable)",
     )
     bal.add_argument("--json", default=None, help="write the summary as JSON")
     bal.add_argument("--viz", action="store_true", help="show the run live in meshcat")

@@ -32,6 +32,13 @@ from ..model.robot import Robot
 from ..references.com_trajectories import Constant, Sinusoid
 from ..simulation.run import progress_bar
 from ..simulation.simulator import Simulator
+from .hardware import (
+    HARDWARE_FIELDS,
+    actuator_model_for,
+    check_body_com_offsets,
+    measurement_model_for,
+    perturb_bodies,
+)
 from .outcomes import FALL_WATCH_S, JOINT_ERROR_STOP_RAD, FallDetector
 
 CONTACT_SETS = ("two-feet", "left-foot")
@@ -82,6 +89,28 @@ class BalanceSpec:
             (the momentum loop's natural frequency times s, same damping ratio).
         posture_gain_scale: s > 0 scaling the postural gains, K_p^j → s K_p^j,
             K_d^j → √s K_d^j (same damping ratio).
+        mass_spread: s in [0, 1): the controller's model has each link's mass and rotational
+            inertia scaled by its own factor, uniform in [1 − s, 1 + s], drawn from
+            ``error_seed`` (after ``mass_error``) [-].
+        body_com_offsets: CoM offsets of any bodies in the controller's model, as
+            ``((link, dx, dy, dz), ...)``, each in the link's own frame [m].
+        torque_lag: Time constant of the joints' torque loops [s]
+            (:mod:`wbc.simulation.actuation`).
+        gain_spread: Per-joint torque gain factors uniform in [1 − s, 1 + s] [-].
+        coulomb_friction: Coulomb friction of every actuated joint [N·m].
+        viscous_friction: Viscous friction of every actuated joint [N·m·s/rad].
+        encoder_noise: σ of the encoders [rad] (:mod:`wbc.simulation.measurement`).
+        encoder_resolution: Quantum of the encoders [rad] (0: none).
+        velocity_noise: σ of the joint velocity measurement [rad/s].
+        base_position_noise: σ of the base position estimate, world axes [m].
+        base_orientation_noise: σ of the base orientation estimate, LOCAL axes [rad].
+        base_velocity_noise: σ of the base twist estimate, LOCAL frame [m/s, rad/s].
+        ft_force_noise: σ of the feet F/T sensors' forces [N].
+        ft_torque_noise: σ of their torques [N·m].
+        ft_force_bias: Their constant force biases are uniform in [−β, β] per axis [N].
+        ft_torque_bias: The same for torques [N·m].
+        delay_ticks: Control periods between measuring and actuating.
+        error_seed: Seed of the random model errors, gain factors, noise and biases.
     """
 
     robot: str = "icub"
@@ -108,8 +137,33 @@ class BalanceSpec:
     noise_v: float = 0.0
     momentum_gain_scale: float = 1.0
     posture_gain_scale: float = 1.0
+    mass_spread: float = 0.0
+    body_com_offsets: tuple[tuple[str, float, float, float], ...] = ()
+    torque_lag: float = 0.0
+    gain_spread: float = 0.0
+    coulomb_friction: float = 0.0
+    viscous_friction: float = 0.0
+    encoder_noise: float = 0.0
+    encoder_resolution: float = 0.0
+    velocity_noise: float = 0.0
+    base_position_noise: float = 0.0
+    base_orientation_noise: float = 0.0
+    base_velocity_noise: float = 0.0
+    ft_force_noise: float = 0.0
+    ft_torque_noise: float = 0.0
+    ft_force_bias: float = 0.0
+    ft_torque_bias: float = 0.0
+    delay_ticks: int = 0
+    error_seed: int = 0
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "body_com_offsets", check_body_com_offsets(self.body_com_offsets))
+        for name in ("delay_ticks", "error_seed"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise InvalidParameter(name, value, "must be an integer >= 0")
+        if not 0.0 <= self.mass_spread < 1.0:
+            raise InvalidParameter("mass_spread", self.mass_spread, "must be in [0, 1)")
         for name in ("push_force", "com_error"):
             value = getattr(self, name)
             try:
@@ -127,6 +181,7 @@ class BalanceSpec:
             ("noise_v", 0.0, False),
             ("momentum_gain_scale", 0.0, True),
             ("posture_gain_scale", 0.0, True),
+            *((name, 0.0, False) for name in HARDWARE_FIELDS),
         ):
             value = getattr(self, name)
             ok = (
@@ -255,12 +310,19 @@ def controller_robot_for(spec: BalanceSpec, robot: Robot) -> Robot:
     the CoM of one body moved by c_j ← c_j + R_j(q0)ᵀ δ M / m_j (δ = ``com_error`` in world
     axes, M and m_j the controller's total and body masses, R_j the body's orientation at the
     standing configuration ``robot.q0``), so that the controller's whole-body CoM at q0 is the
-    true one (scaled masses do not move it) plus δ.
+    true one (scaled masses do not move it) plus δ. Between the two, the random per-link mass
+    factors (``mass_spread``) and the per-body CoM offsets (``body_com_offsets``) are applied
+    (:func:`wbc.experiments.hardware.perturb_bodies`).
 
     Raises:
         FrameNotFound: ``com_error_link`` is not a frame of the model.
     """
-    if spec.mass_error == 0.0 and not any(spec.com_error):
+    if (
+        spec.mass_error == 0.0
+        and not any(spec.com_error)
+        and spec.mass_spread == 0.0
+        and not spec.body_com_offsets
+    ):
         return robot
     model = pin.Model(robot.model)
     scale = 1.0 + spec.mass_error
@@ -271,6 +333,7 @@ def controller_robot_for(spec: BalanceSpec, robot: Robot) -> Robot:
         inertia.mass = inertia.mass * scale
         inertia.inertia = inertia.inertia * scale
         model.inertias[j] = inertia
+    perturb_bodies(robot, model, spec.mass_spread, spec.body_com_offsets, spec.error_seed)
     if any(spec.com_error):
         if spec.com_error_link is None:
             body = _heaviest_body(model)
@@ -335,7 +398,8 @@ def run_balance(
     modelled = load_robot(spec.robot, geometry=False) if steered else robot
     believed = controller_robot_for(spec, modelled)
     noisy = spec.noise_q > 0 or spec.noise_v > 0
-    measured_true = believed is modelled and not noisy
+    sensed = not measurement_model_for(spec).ideal
+    measured_true = believed is modelled and not noisy and not sensed
     rng = np.random.default_rng([0 if spec.seed is None else spec.seed, 1])
     reference = (
         Sinusoid(amplitude=spec.amplitude, frequency=spec.frequency, axis=spec.axis)
@@ -360,6 +424,8 @@ def run_balance(
         q0=controller.q_desired,
         contacts=contacts,
         clip_torques=not welded,
+        actuator=actuator_model_for(spec),
+        measurement=measurement_model_for(spec),
     )
     if spec.seed is not None:
         sim.reset(seed=spec.seed)
@@ -413,9 +479,12 @@ def run_balance(
         for k in range(n):
             t, q, v = sim.time, sim.q, sim.v
             q_meas, v_meas = q, v
+            if sensed:
+                measured = sim.measure()
+                q_meas, v_meas = measured.q, measured.v
             if noisy:
-                q_meas = pin.integrate(model, q, spec.noise_q * rng.standard_normal(model.nv))
-                v_meas = v + spec.noise_v * rng.standard_normal(model.nv)
+                q_meas = pin.integrate(model, q_meas, spec.noise_q * rng.standard_normal(model.nv))
+                v_meas = v_meas + spec.noise_v * rng.standard_normal(model.nv)
             tau = controller.compute(t, q_meas, v_meas)
             status = controller.status
             sim.actuate(tau)
