@@ -110,3 +110,15 @@ def test_wbc_balance_takes_the_hardware_options(tmp_path):
     spec = json.loads(out.read_text())["spec"]
     assert spec["delay_ticks"] == 1 and spec["torque_lag"] == 0.002
     assert spec["body_com_offsets"] == [["chest", 0.001, 0.0, 0.0]]
+
+
+def test_the_true_com_error_is_not_shifted_by_the_model_error():
+    """A 1 mm CoM-model error: the controller puts its *model's* CoM on the reference, so
+    the true CoM sits ≈ 1 mm off it (measured 0.97 mm) while today's shifted metric reads
+    ≈ 0.05 mm. true_com_error_max_m reports the former (over t ≥ 5 s)."""
+    spec = BalanceSpec(duration=5.5, amplitude=0.0, com_error=(0.001, 0.0, 0.0))
+    result = run_balance(spec, progress=False)
+    assert result.bounded
+    assert result.true_com_error_max_m == pytest.approx(1e-3, rel=0.1)
+    assert result.com_max_m < 0.2e-3
+    assert run_balance(BalanceSpec(duration=1.0), progress=False).true_com_error_max_m is None

@@ -42,6 +42,8 @@ from .hardware import (
 from .outcomes import FALL_WATCH_S, JOINT_ERROR_STOP_RAD, FallDetector
 
 CONTACT_SETS = ("two-feet", "left-foot")
+TRUE_COM_ERROR_FROM_S = 5.0
+"""Start of the window of ``true_com_error_max_m`` [s] (after the transient)."""
 SIMULATORS = ("rigid", "frictional")
 ELASTIC_LAWS = ("rigid-equivalent", "passive")
 
@@ -221,6 +223,10 @@ class BalanceResult:
     Attributes:
         com_rms_m: RMS of ‖x_com − x_com^d‖ after the first period [m].
         com_max_m: Max of the same [m].
+        true_com_error_max_m: Max over t ≥ :data:`TRUE_COM_ERROR_FROM_S` of ‖c − x_com^d‖,
+            c the CoM of the true model at the true state and x_com^d the commanded
+            reference, world frame, *not* shifted by the controller's model error [m]
+            (None when the run is shorter).
         joint_error_max_rad: Max ‖q_a − q_a^d‖ over the run [rad].
         momentum_error_max: Max ‖H̃‖ over the run.
         fell: The robot fell (:mod:`wbc.experiments.outcomes`: CoM or base dropped, a stance
@@ -247,6 +253,7 @@ class BalanceResult:
 
     com_rms_m: float
     com_max_m: float
+    true_com_error_max_m: float | None
     joint_error_max_rad: float
     momentum_error_max: float
     fell: bool
@@ -443,6 +450,7 @@ def run_balance(
     n = max(1, round(spec.duration / spec.dt))
     period_ticks = round(1.0 / (spec.frequency * spec.dt)) if spec.amplitude > 0 else 0
     com_err = np.zeros(n)
+    true_com_err = np.zeros(n)
     joint_err = np.zeros(n)
     mom_err = np.zeros(n)
     ticks = np.zeros(n)
@@ -491,12 +499,14 @@ def run_balance(
             statuses[status.qp_status] += 1
             if measured_true:
                 com_err[k] = np.linalg.norm(status.com_error)
+                true_com_err[k] = com_err[k]
                 joint_err[k] = np.linalg.norm(status.joint_error)
                 com_z[k] = status.com[2]
             else:  # the errors of the true state, with the true model
                 com = pin.centerOfMass(model, data, q)
                 com_ref = status.com - status.com_error - com_offset
                 com_err[k] = np.linalg.norm(com - com_ref)
+                true_com_err[k] = np.linalg.norm(com - (status.com - status.com_error))
                 q_err = status.joint_error + (q[actuated_q] - q_meas[actuated_q])
                 joint_err[k] = np.linalg.norm(q_err)
                 com_z[k] = com[2]
@@ -549,8 +559,10 @@ def run_balance(
     wall = time.perf_counter() - start
     ran = max(k, 1)
     settled = com_err[period_ticks:ran] if ran > period_ticks else com_err[:ran]
+    late = round(TRUE_COM_ERROR_FROM_S / spec.dt)
     return BalanceResult(
         com_rms_m=float(np.sqrt(np.mean(settled**2))),
+        true_com_error_max_m=float(true_com_err[late:ran].max()) if ran > late else None,
         com_max_m=float(settled.max()),
         joint_error_max_rad=float(joint_err[:ran].max()),
         momentum_error_max=float(mom_err[:ran].max()),

@@ -36,6 +36,7 @@ METRIC_FIELDS = (
     "joint_error_stop_at_s",
     "com_rms_m",
     "com_max_m",
+    "true_com_error_max_m",
     "joint_error_max_rad",
     "momentum_error_max",
     "foot_slip_max_m",
