@@ -131,3 +131,40 @@ def test_without_a_model_measure_is_the_true_state(icub):
 def test_bad_measurement_models_raise(kwargs):
     with pytest.raises(InvalidParameter):
         MeasurementModel(**kwargs)
+
+
+def test_wbc_run_feeds_the_controller_the_measurement_and_logs_the_truth(icub):
+    class Recorder:
+        def __init__(self):
+            self.seen = []
+
+        def compute(self, t, q, v):
+            self.seen.append(q.copy())
+            return np.zeros(icub.na)
+
+    sim = Simulator(
+        icub, contact_model="none", measurement=MeasurementModel(delay_ticks=2), backend="python"
+    )
+    ctrl = Recorder()
+    log = wbc.run(sim, ctrl, duration=0.01, log=True)
+    np.testing.assert_array_equal(ctrl.seen[5], log.q[3])  # two ticks late
+    np.testing.assert_array_equal(ctrl.seen[0], log.q[0])
+
+
+def test_sense_reports_the_measurement(icub):
+    res = 1e-3
+    sim = Simulator(
+        icub,
+        measurement=MeasurementModel(encoder_resolution=res, force_bias=2.0),
+        backend="python",
+    )
+    angle = sim.sensor("icub.l_knee.angle")
+    fz = sim.sensor("icub.l_sole.wrench.fz")
+    sim.actuate(np.zeros(icub.na))
+    values = sim.sense()
+    knee = icub.model.joints[icub.model.getJointId("l_knee")].idx_q
+    assert values[angle] == res * np.round(sim.q[knee] / res)
+    assert values[angle] != sim.q[knee]  # a real angle is not on the 1 mrad grid
+    i = list(sim.contact_names).index("l_sole")
+    bias = sim.measurement.bias[i, 2]
+    assert values[fz] == pytest.approx(sim.contact_wrenches_array[i, 2] + bias, abs=1e-12)

@@ -141,9 +141,10 @@ def run(
 ) -> Log:
     """Run ``controller`` in closed loop with ``sim`` for ``duration`` seconds.
 
-    Each period: read (t, q, v), call ``controller.compute(t, q, v)``, apply the torques with
-    ``sim.actuate``, then call every callback as ``callback(sim)``; a callback returning
-    True stops the run early.
+    Each period: read (t, q, v) (with a measurement model, :meth:`Simulator.measure`'s
+    estimate, while the log keeps the true state), call ``controller.compute(t, q, v)``,
+    apply the torques with ``sim.actuate``, then call every callback as ``callback(sim)``; a
+    callback returning True stops the run early.
 
     Args:
         sim: The simulator (continues from its current state and time).
@@ -175,7 +176,11 @@ def run(
     try:
         for k in range(n):
             t, q, v = sim.time, sim.q, sim.v
-            tau = np.asarray(controller.compute(t, q, v), dtype=float)
+            if sim.measurement is None:
+                tau = np.asarray(controller.compute(t, q, v), dtype=float)
+            else:  # the controller gets what the sensors report; the log keeps the truth
+                measured = sim.measure()
+                tau = np.asarray(controller.compute(t, measured.q, measured.v), dtype=float)
             status = getattr(controller, "status", None)
             sim.actuate(tau)
             if log:

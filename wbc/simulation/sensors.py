@@ -40,6 +40,7 @@ import pinocchio as pin
 from ..exceptions import PathNotFound
 
 if TYPE_CHECKING:  # pragma: no cover
+    from .measurement import Measured
     from .simulator import Simulator
 
 SENSOR_PATTERNS = (
@@ -188,12 +189,19 @@ class SensorSet:
         return [s.path for s in self.sensors]
 
     # ------------------------------------------------------------------ reading
-    def read(self, sensors: list[Sensor] | None = None) -> np.ndarray:
-        """Evaluate ``sensors`` (default: the registered ones) at the current state."""
+    def read(
+        self, sensors: list[Sensor] | None = None, measured: Measured | None = None
+    ) -> np.ndarray:
+        """Evaluate ``sensors`` (default: the registered ones) at the current state.
+
+        With ``measured`` (a :class:`~wbc.simulation.measurement.Measured`), positions,
+        velocities and wrenches are those of the measurement instead of the true ones.
+        """
         sensors = self.sensors if sensors is None else sensors
         sim = self.sim
         model, data = sim.robot.model, self.data
-        q, v = sim.q, sim.v
+        q, v = (sim.q, sim.v) if measured is None else (measured.q, measured.v)
+        wrenches = sim.contact_wrenches_array if measured is None else measured.wrenches
         kinds = {s.kind for s in sensors}
         if kinds & {"position", "velocity", "orientation", "relative"}:
             pin.forwardKinematics(model, data, q, v)
@@ -219,7 +227,7 @@ class SensorSet:
             elif s.kind == "com":
                 out[k] = com[s.component]
             elif s.kind == "wrench":
-                out[k] = sim.contact_wrenches_array[s.index, s.component]
+                out[k] = wrenches[s.index, s.component]
             else:  # relative
                 delta = data.oMf[s.index].translation - data.oMf[s.other].translation
                 out[k] = delta[s.component]

@@ -355,8 +355,14 @@ class Simulator:
         return SENSOR_PATTERNS
 
     def sense(self) -> np.ndarray:
-        """Values of the registered sensors at the current state, in registration order."""
-        return self.sensors.read()
+        """Values of the registered sensors at the current state, in registration order.
+
+        With a measurement model, what the sensors report (:meth:`measure`: noise,
+        quantization, biases, delay); joint torques stay the applied ones.
+        """
+        if self.measurement is None:
+            return self.sensors.read()
+        return self.sensors.read(measured=self.measure())
 
     def measure(self) -> Measured:
         """What the robot's sensors report this control period (a copy).
