@@ -12,6 +12,7 @@ from wbc.experiments.outcomes import (
     SOLE_LIFT_M,
     SOLE_TILT_RAD,
     FallDetector,
+    LimitMonitor,
 )
 
 
@@ -96,3 +97,23 @@ def test_a_short_quiet_run_is_bounded_with_bounded_ticks():
     # a warm-started, well-posed stance QP needs 1–5 iterations (measured); the cap is 300
     assert 0 < result.qp_iterations_max <= 10
     assert result.to_json()["bounded"] is True
+
+
+def test_the_limit_monitor_keeps_the_closest_approach(robot):
+    model = robot.model
+    iq, iv = np.asarray(robot.actuated_q), np.asarray(robot.actuated_v)
+    lower, upper = model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
+    monitor = LimitMonitor(robot)
+    v = np.zeros(robot.nv)
+    monitor.update(robot.q0, v)
+    q = robot.q0[iq]
+    assert monitor.position_margin_min == pytest.approx(min((q - lower).min(), (upper - q).min()))
+    assert monitor.velocity_ratio_max == 0.0
+    beyond = robot.q0.copy()
+    beyond[iq[3]] = upper[3] + 0.05  # 0.05 rad past one limit
+    v[iv[2]] = -1.5 * model.velocityLimit[iv[2]]
+    monitor.update(beyond, v)
+    assert monitor.position_margin_min == pytest.approx(-0.05)
+    assert monitor.velocity_ratio_max == pytest.approx(1.5)
+    monitor.update(robot.q0, np.zeros(robot.nv))  # a later, calmer state keeps the extremes
+    assert monitor.position_margin_min == pytest.approx(-0.05)

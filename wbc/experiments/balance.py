@@ -39,7 +39,7 @@ from .hardware import (
     measurement_model_for,
     perturb_bodies,
 )
-from .outcomes import FALL_WATCH_S, JOINT_ERROR_STOP_RAD, FallDetector
+from .outcomes import FALL_WATCH_S, JOINT_ERROR_STOP_RAD, FallDetector, LimitMonitor
 
 CONTACT_SETS = ("two-feet", "left-foot")
 TRUE_COM_ERROR_FROM_S = 5.0
@@ -241,6 +241,9 @@ class BalanceResult:
         joint_error_stop_at_s: When the joint error passed 1 rad [s], or None.
         qp_status_counts: Number of ticks per QP status.
         qp_iterations_max: Most QP solver iterations in one tick (hard plus soft solve).
+        joint_position_margin_min_rad: Closest approach of an actuated joint to its URDF
+            position limits over the run [rad] (negative: a limit was passed).
+        joint_velocity_ratio_max: Largest |q̇_j| / q̇_max,j over the run [-] (URDF limits).
         foot_slip_max_m: Largest horizontal displacement of a stance sole [m].
         foot_lift_max_m: Largest height of a stance sole's origin above its start [m].
         tick_median_us: Median controller tick [µs].
@@ -265,6 +268,8 @@ class BalanceResult:
     joint_error_stop_at_s: float | None
     qp_status_counts: dict[str, int]
     qp_iterations_max: int
+    joint_position_margin_min_rad: float
+    joint_velocity_ratio_max: float
     foot_slip_max_m: float
     foot_lift_max_m: float
     tick_median_us: float
@@ -458,6 +463,7 @@ def run_balance(
     iterations = np.zeros(n, dtype=int)
     statuses: Counter[str] = Counter()
     falls = FallDetector(robot, contacts, sim.q)
+    limits = LimitMonitor(robot)
     fell_at: float | None = None
     fall_cause = ""
     joint_stop_at: float | None = None
@@ -513,6 +519,7 @@ def run_balance(
             mom_err[k] = np.linalg.norm(status.momentum_error)
             ticks[k] = status.tick_time
             iterations[k] = status.iterations
+            limits.update(q, v)
             if k % 10 == 0:
                 pin.framesForwardKinematics(model, data, sim.q)
                 for f, p0 in zip(feet_ids, feet0, strict=True):
@@ -575,6 +582,8 @@ def run_balance(
         joint_error_stop_at_s=joint_stop_at,
         qp_status_counts=dict(statuses),
         qp_iterations_max=int(iterations[:ran].max()),
+        joint_position_margin_min_rad=limits.position_margin_min,
+        joint_velocity_ratio_max=limits.velocity_ratio_max,
         foot_slip_max_m=slip,
         foot_lift_max_m=lift,
         tick_median_us=float(np.median(ticks[:ran]) * 1e6),

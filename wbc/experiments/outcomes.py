@@ -116,3 +116,37 @@ class FallDetector:
         if low:
             found.append("body_on_ground")
         return tuple(found)
+
+
+class LimitMonitor:
+    """The closest approach of the actuated joints to their URDF position and velocity limits.
+
+    Joints without a finite range (lower ≥ upper, or infinite) or velocity limit are skipped.
+
+    Args:
+        robot: The true (simulated) robot.
+    """
+
+    def __init__(self, robot: Robot) -> None:
+        model = robot.model
+        iq, iv = np.asarray(robot.actuated_q), np.asarray(robot.actuated_v)
+        lower, upper = model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
+        ranged = np.isfinite(lower) & np.isfinite(upper) & (upper > lower)
+        self._iq, self._lower, self._upper = iq[ranged], lower[ranged], upper[ranged]
+        vmax = model.velocityLimit[iv]
+        limited = np.isfinite(vmax) & (vmax > 0)
+        self._iv, self._vmax = iv[limited], vmax[limited]
+        #: Smallest distance to a position limit so far [rad] (negative: outside).
+        self.position_margin_min = math.inf
+        #: Largest |q̇_j| / q̇_max,j so far [-] (above 1: over the limit).
+        self.velocity_ratio_max = 0.0
+
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Account for the state (q, v), shapes (nq,), (nv,)."""
+        if self._iq.size:
+            qj = q[self._iq]
+            margin = min(float((qj - self._lower).min()), float((self._upper - qj).min()))
+            self.position_margin_min = min(self.position_margin_min, margin)
+        if self._iv.size:
+            ratio = float((np.abs(v[self._iv]) / self._vmax).max())
+            self.velocity_ratio_max = max(self.velocity_ratio_max, ratio)

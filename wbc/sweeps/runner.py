@@ -45,6 +45,8 @@ METRIC_FIELDS = (
     "qp_not_ok",
     "qp_status_counts",
     "qp_iterations_max",
+    "joint_position_margin_min_rad",
+    "joint_velocity_ratio_max",
     "duration_s",
     *TIMING_FIELDS,
 )
