@@ -105,7 +105,8 @@ def test_the_controller_sees_the_state_of_exactly_n_ticks_ago(icub, delay):
     for k in range(10):
         truth.append((sim.q, sim.v))
         got = sim.measure()
-        assert sim.measure().time == got.time  # a second call in the period: same sample
+        assert got.time == pytest.approx(max(k - delay, 0) * sim.dt)  # when it was taken
+        np.testing.assert_array_equal(sim.measure().q, got.q)  # a second call: same sample
         q_then, v_then = truth[max(k - delay, 0)]
         np.testing.assert_array_equal(got.q, q_then)
         np.testing.assert_array_equal(got.v, v_then)

@@ -4,8 +4,11 @@ This is what ``wbc balance`` runs and what sweeps repeat: the model is built ins
 so a :class:`BalanceSpec` (plain, serializable data) is all a worker needs.
 
 Optional disturbances (all off by default, so that the default run is unchanged): a push on a
-frame, a controller model that differs from the simulated robot (link masses and one body's
-centre of mass), Gaussian noise on the measured state, and a scaling of the gain preset. When
+frame, a controller model that differs from the simulated robot (link masses, scaled together
+or per link, and bodies' centres of mass), Gaussian noise on the measured state, a scaling of
+the gain preset, and the hardware's imperfections (torque-loop lag, gain errors, joint
+friction, sensor noise, quantization, biases and delay: :mod:`wbc.experiments.hardware`).
+How a run ends is in :mod:`wbc.experiments.outcomes`. When
 the controller's model or measurements differ from the simulated robot, the CoM and joint
 errors in the metrics are measured on the *true* (simulated) state with the true model, not on
 what the controller believes; the CoM reference is then shifted by the controller's CoM error

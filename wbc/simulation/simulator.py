@@ -183,6 +183,7 @@ class Simulator:
             else Sensors(measurement, robot, len(declared))
         )
         self._measured: Measured | None = None
+        self._measured_step = -1
         self._minv_data = model.createData()
         self.reset()
 
@@ -254,6 +255,7 @@ class Simulator:
         q, v = self.robot.check_state(q, v)
         # own copies: the kernel path writes the next state into the previous state's buffers
         self._q, self._v = q.copy(), v.copy()
+        self._measured = None  # this period's measurement is of the old state
 
     @property
     def q(self) -> np.ndarray:
@@ -371,15 +373,14 @@ class Simulator:
         quantized, biased sample taken ``delay_ticks`` periods ago. Repeated calls within one
         period return the same sample (the delay line advances once per period).
         """
-        if self._measured is not None and self._measured.time == self.time:
+        if self._measured is not None and self._measured_step == self._steps:
             m = self._measured
         elif self.measurement is None:
             m = Measured(self.q, self.v, self._wrenches.copy(), self.time)
         else:
             sample = self.measurement.sample(self._q, self._v, self._wrenches, self.time)
             m = self.measurement.push(sample)
-            m = Measured(m.q, m.v, m.wrenches, self.time)
-        self._measured = m
+        self._measured, self._measured_step = m, self._steps
         return Measured(m.q.copy(), m.v.copy(), m.wrenches.copy(), m.time)
 
     def read(self, path: str) -> float:
