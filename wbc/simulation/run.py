@@ -190,7 +190,8 @@ def run(
     Period k, in this order:
 
     1. read t_k, q, v from ``sim`` (copies);
-    2. ``q_m, v_m = measure(t_k, q, v)`` when a ``measure`` hook is given (else q, v);
+    2. ``q_m, v_m = measure(t_k, q, v)`` when a ``measure`` hook is given; else, when the
+       simulator has a measurement model, its estimate (:meth:`Simulator.measure`); else q, v;
     3. ``tau = controller.compute(t_k, q_m, v_m)``, then read ``controller.status``;
     4. ``sim.actuate(tau)``: the simulator steps to t_{k+1};
     5. record row k of the :class:`Log` (when ``log``);
@@ -246,7 +247,13 @@ def run(
     try:
         for k in range(n):
             t, q, v = sim.time, sim.q, sim.v
-            q_m, v_m = (q, v) if measure is None else measure(t, q, v)
+            if measure is not None:
+                q_m, v_m = measure(t, q, v)
+            elif sim.measurement is not None:  # what the sensors report; the log keeps the truth
+                measured = sim.measure()
+                q_m, v_m = measured.q, measured.v
+            else:
+                q_m, v_m = q, v
             tau = np.asarray(controller.compute(t, q_m, v_m), dtype=float)
             status = getattr(controller, "status", None)
             sim.actuate(tau)
