@@ -141,8 +141,7 @@ def _cmd_stability(args: argparse.Namespace) -> int:
 
     _check_outputs(args, "json")
     robot = load_robot(args.robot, geometry=False)
-    names = list(robot.contacts)
-    contacts = tuple(names) if args.contacts == "two-feet" else (names[0],)
+    contacts = robot.contact_set(args.contacts)
     controller = momentum_balance(robot, contacts, law=args.law, gains=args.gains)
     lin = linearize_analytic(controller) if args.method == "analytic" else linearize(controller)
     ev = lin.eigenvalues

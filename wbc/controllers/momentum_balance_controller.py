@@ -148,7 +148,7 @@ class MomentumBalanceController:
         self.law = law
         self.gains = resolve_gains(robot, gains, contacts)
         if q_desired is None:
-            q_desired = self._standing(robot, contacts)
+            q_desired = robot.standing_configuration(contacts)
         q_desired, _ = robot.check_state(q_desired)
         self.q_desired = q_desired
         momentum = self.gains.momentum
@@ -323,19 +323,6 @@ class MomentumBalanceController:
     def _n_passive(robot: Robot, surfaces: Sequence[object]) -> int:
         """Rank lost by Λ = J M⁻¹ B to the passive joints (0 without elastic joints)."""
         return min(len(robot.elastic_joints), 6 * len(surfaces))
-
-    @staticmethod
-    def _standing(robot: Robot, contacts: tuple[str, ...]) -> np.ndarray:
-        declared = list(robot.contacts)
-        if len(contacts) == 2:
-            return robot.q0
-        if robot.q0_left_foot is not None and contacts[0] == declared[0]:
-            return robot.q0_left_foot
-        raise ConfigError(
-            f"no standing configuration on {contacts[0]!r} alone: pass q_desired "
-            f"(the robot declares one-foot standing on {declared[:1]})",
-            robot.name,
-        )
 
     def posture_reference(self) -> tuple[np.ndarray, np.ndarray]:
         """(q_a^d, q̇_a^d) of the last tick over the actuated joints, shapes (na,)."""

@@ -28,12 +28,11 @@ from ..controllers.momentum_balance_controller import LAWS, momentum_balance
 from ..controllers.series_elastic import SeriesElasticController
 from ..exceptions import ChoiceError, InvalidParameter, SimulationDiverged
 from ..model.loading import load_robot
-from ..model.robot import Robot
+from ..model.robot import CONTACT_SETS, Robot
 from ..references.com_trajectories import Constant, Sinusoid
 from ..simulation.run import progress_bar
 from ..simulation.simulator import Simulator
 
-CONTACT_SETS = ("two-feet", "left-foot")
 SIMULATORS = ("rigid", "frictional")
 ELASTIC_LAWS = ("rigid-equivalent", "passive")
 
@@ -44,7 +43,8 @@ class BalanceSpec:
 
     Attributes:
         robot: Registry name.
-        contacts: ``"two-feet"`` or ``"left-foot"``.
+        contacts: ``"two-feet"``, ``"left-foot"`` or ``"right-foot"``
+            (:data:`wbc.model.robot.CONTACT_SETS`).
         law: ``"default"``, ``"classical"`` or ``"lemma2"``.
         gains: Gain preset name or TOML path; None for the robot's default.
         amplitude: CoM sinusoid amplitude [m] (0: hold the CoM).
@@ -202,11 +202,6 @@ class BalanceResult:
         return out
 
 
-def _contacts(robot: Robot, which: str) -> tuple[str, ...]:
-    names = list(robot.contacts)
-    return tuple(names) if which == "two-feet" else (names[0],)
-
-
 def build_robot_for(spec: BalanceSpec, geometry: bool = False) -> Robot:
     """Load the spec's robot, with series-elastic ankles when asked."""
     if spec.elastic_ankles is None:
@@ -305,7 +300,7 @@ def run_balance(
         progress: Progress bar (None: on a terminal for runs of 3 s or more).
     """
     robot = robot if robot is not None else build_robot_for(spec)
-    contacts = _contacts(robot, spec.contacts)
+    contacts = robot.contact_set(spec.contacts)
     steered = spec.elastic_ankles is not None and spec.elastic_law == "rigid-equivalent"
     # the rigid-equivalent law controls the rigid robot (the link side, exactly: massless rotors)
     modelled = load_robot(spec.robot, geometry=False) if steered else robot

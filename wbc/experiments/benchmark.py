@@ -43,7 +43,7 @@ def run_benchmark(
 
     Args:
         robot_name: Registry name.
-        contacts: ``"two-feet"`` or ``"left-foot"``.
+        contacts: ``"two-feet"``, ``"left-foot"`` or ``"right-foot"``.
         quick: Fewer repetitions (for the smoke test).
 
     Returns:
@@ -53,8 +53,7 @@ def run_benchmark(
     """
     n = 100 if quick else 2000
     robot = load_robot(robot_name, geometry=False)
-    names = list(robot.contacts)
-    feet = tuple(names) if contacts == "two-feet" else (names[0],)
+    feet = robot.contact_set(contacts)
     controller = momentum_balance(robot, feet, com_reference=Sinusoid(), welded=False)
     sim = Simulator(robot, contact_model="frictional", q0=controller.q_desired, contacts=feet)
     # Recorded states along a closed-loop run: the tick is timed on realistic inputs.

@@ -1,17 +1,22 @@
 """Robot models: loading, elastic joints, standing configurations, centroidal dynamics."""
 
 from .loading import build_robot, load_robot
-from .registry import ContactSpec, RobotSpec, list_robots, robot_spec
-from .robot import ContactSurface, ElasticJoint, Robot
+from .mirror import mirror_joint_name, mirror_posture
+from .registry import ContactSpec, FrameSpec, RobotSpec, list_robots, robot_spec
+from .robot import CONTACT_SETS, ContactSurface, ElasticJoint, Robot
 
 __all__ = [
+    "CONTACT_SETS",
     "ContactSpec",
     "ContactSurface",
     "ElasticJoint",
+    "FrameSpec",
     "Robot",
     "RobotSpec",
     "build_robot",
     "list_robots",
     "load_robot",
+    "mirror_joint_name",
+    "mirror_posture",
     "robot_spec",
 ]

@@ -9,9 +9,16 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConfigError, FrameNotFound, JointNotFound, ResourceNotFound
+from ..exceptions import (
+    ConfigError,
+    FrameNotFound,
+    JointNotFound,
+    LinkNotFound,
+    ResourceNotFound,
+)
 from . import elastic as elastic_mod
-from .registry import ContactSpec, robot_spec
+from .mirror import mirror_posture
+from .registry import ContactSpec, FrameSpec, robot_spec
 from .robot import ContactSurface, ElasticJoint, Robot
 from .standing import compute_standing_configuration, preload_elastic_joints
 
@@ -38,7 +45,8 @@ def load_robot(
 
     Returns:
         The robot, with ``q0`` (both soles flat on z = 0, CoM over the support polygon) and,
-        for robots with two feet, ``q0_left_foot`` (CoM over the left sole, right foot lifted).
+        for robots with two feet, ``q0_one_foot`` (standing on either sole, CoM over its
+        centre, the other foot lifted; ``q0_left_foot`` is the first).
 
     Raises:
         RobotNotFound: Unknown name (the message lists the declared robots).
@@ -71,6 +79,9 @@ def load_robot(
         gain_presets=spec.gains,
         joint_groups=spec.joint_groups,
         contact_legs=spec.contact_legs,
+        frames=spec.frames,
+        standing_posture={j: np.deg2rad(a) for j, a in spec.standing_posture_deg.items()},
+        mirror_prefixes=spec.mirror_prefixes,
     )
 
 
@@ -92,6 +103,9 @@ def build_robot(
     gain_presets: Mapping[str, Any] | None = None,
     joint_groups: Mapping[str, Sequence[str]] | None = None,
     contact_legs: Mapping[str, str] | None = None,
+    frames: Sequence[FrameSpec] = (),
+    standing_posture: Mapping[str, float] | None = None,
+    mirror_prefixes: Sequence[str] = (),
 ) -> Robot:
     """Build a :class:`Robot` from URDF text (elastic annotations included).
 
@@ -107,10 +121,14 @@ def build_robot(
         q_reference: Reference configuration of the full model (instead of the SRDF).
         swing_foot_lift: Height of the lifted foot in the one-foot configuration [m], both
             soles held flat (used when ``one_foot_posture`` is not given).
-        one_foot_posture: Reference posture of the one-foot configuration, joint name → angle
-            [rad]. The configuration on the first contact is then the one closest to it with
-            that sole flat and the CoM over its centre; the swing foot is left where the
-            posture puts it, and must clear the ground. Locked joints named here are ignored.
+        one_foot_posture: Reference posture of the one-foot configuration on the first
+            contact, joint name → angle [rad]. The configuration on the first contact is then
+            the one closest to it with that sole flat and the CoM over its centre; the swing
+            foot is left where the posture puts it, and must clear the ground. Locked joints
+            named here are ignored. On the second contact the posture is its mirror image
+            (with ``mirror_prefixes``; without, no one-foot configuration on the second
+            contact). Without a posture, each one-foot configuration has both soles flat, the
+            swing one ``swing_foot_lift`` above the ground.
         package_dirs: Folders against which ``package://`` URIs resolve.
         geometry: Load visual and collision geometry.
         preload_springs: Deflect the elastic joints of the standing configurations so that
@@ -119,12 +137,18 @@ def build_robot(
         gain_presets: Gain presets declared for the robot.
         joint_groups: Named groups of joints used by the gain presets.
         contact_legs: The joint group carrying each contact.
+        frames: Frames to add to the URDF's links (e.g. soles), before locking.
+        standing_posture: Joint name → angle [rad] set on the reference configuration (the
+            SRDF state or the neutral one) before the standing solver makes it exact.
+        mirror_prefixes: (left, right) joint-name prefixes of the mirror rule
+            (:mod:`wbc.model.mirror`).
 
     Raises:
         JointNotFound: A locked joint is not in the model.
         FrameNotFound: A contact frame is not in the model.
-        ConfigError: The URDF cannot be parsed, has joints wbc does not support, or the
-            one-foot posture puts the swing foot into the ground.
+        ConfigError: The URDF cannot be parsed, has joints wbc does not support, a declared
+            frame exists already, or the one-foot posture puts the swing foot into the ground.
+        LinkNotFound: A declared frame's parent link is not in the URDF.
     """
     try:
         if floating_base:
@@ -133,6 +157,8 @@ def build_robot(
             model = pin.buildModelFromXML(urdf)
     except (RuntimeError, ValueError) as err:
         raise ConfigError(f"Pinocchio cannot parse the URDF: {err}", where=name) from err
+    for frame in frames:
+        _add_frame(model, frame, name)
     geoms: list[Any] = []
     if geometry:
         for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION):
@@ -156,6 +182,8 @@ def build_robot(
                     )
                 q_reference = np.array(model.referenceConfigurations[standing_state])
     q_reference = np.asarray(q_reference, dtype=float)
+    if standing_posture:
+        q_reference = _with_posture(model, q_reference, standing_posture, set(), "standing")
 
     lock_names = list(dict.fromkeys(locked_joints))
     lock_ids = []
@@ -231,35 +259,47 @@ def build_robot(
         q_reference[e.idx_q] = e.rest
 
     q0 = q_reference.copy()
-    q0_left = None
     feet = list(surfaces.values())
     frozen = [e.idx_v for e in elastic_joints]
+    one_foot: dict[str, np.ndarray] = {}
     if floating_base and len(feet) >= 1:
         q0 = compute_standing_configuration(
             model, q_reference, feet, [0.0] * len(feet), list(range(len(feet))), frozen
         )
-        # the one-foot configuration: both soles flat (the swing one lifted), or a declared
-        # posture with the stance sole flat only
-        if one_foot_posture:
-            one_feet, one_heights = feet[:1], [0.0]
-        else:
-            one_feet, one_heights = feet[:2], [0.0, swing_foot_lift]
+        # the one-foot configurations: both soles flat (the swing one lifted), or a declared
+        # posture (mirrored for the second foot) with the stance sole flat only
         if len(feet) == 2:
-            posture = {j: a for j, a in (one_foot_posture or {}).items() if j not in lock_names}
-            q_one = _with_posture(model, q0, posture, elastic_names)
-            q0_left = compute_standing_configuration(
-                model, q_one, one_feet, one_heights, [0], frozen
-            )
+            left = {j: a for j, a in (one_foot_posture or {}).items() if j not in lock_names}
+            stances: list[tuple[int, dict[str, float]]] = [(0, left)]
+            if not one_foot_posture:
+                stances.append((1, {}))
+            elif mirror_prefixes:
+                right = mirror_posture(model, q0, left, mirror_prefixes)
+                stances.append((1, {j: a for j, a in right.items() if j not in lock_names}))
+            for stance, posture in stances:
+                order = [feet[stance], feet[1 - stance]]
+                q_one = _with_posture(model, q0, posture, elastic_names)
+                one_foot[order[0].name] = compute_standing_configuration(
+                    model,
+                    q_one,
+                    *_one_foot_tasks(order, one_foot_posture, swing_foot_lift),
+                    [0],
+                    frozen,
+                )
         if elastic_joints and preload_springs:  # springs deflected to carry the load
             springs = [(e.idx_q, e.idx_v, e.stiffness, e.rest) for e in elastic_joints]
             both = list(range(len(feet)))
             q0 = preload_elastic_joints(model, q0, springs, feet, [0.0] * len(feet), both, both)
-            if q0_left is not None:
-                q0_left = preload_elastic_joints(
-                    model, q0_left, springs, one_feet, one_heights, [0], [0]
+            for stance_name, q_one in one_foot.items():
+                order = sorted(feet, key=lambda f: f.name != stance_name)
+                one_feet, one_heights = _one_foot_tasks(order, one_foot_posture, swing_foot_lift)
+                one_foot[stance_name] = preload_elastic_joints(
+                    model, q_one, springs, one_feet, one_heights, [0], [0]
                 )
-        if q0_left is not None and one_foot_posture:
-            _check_swing_clearance(model, q0_left, feet[1], name)
+        if one_foot_posture:
+            for stance_name, q_one in one_foot.items():
+                swing = next(f for f in feet if f.name != stance_name)
+                _check_swing_clearance(model, q_one, swing, name)
     robot = Robot(
         name=name,
         model=model,
@@ -270,19 +310,50 @@ def build_robot(
         elastic_joints=tuple(elastic_joints),
         torque_limits=torque_limits,
         q0=q0,
-        q0_left_foot=q0_left,
+        q0_left_foot=one_foot.get(feet[0].name) if feet else None,
         floating_base=floating_base,
         urdf=urdf,
         package_dirs=tuple(package_dirs),
         gain_presets=dict(gain_presets or {}),
         joint_groups={k: tuple(v) for k, v in (joint_groups or {}).items()},
         contact_legs=dict(contact_legs or {}),
+        q0_one_foot=one_foot,
     )
     return robot
 
 
+def _one_foot_tasks(
+    order: Sequence[ContactSurface], posture: Mapping[str, float] | None, lift: float
+) -> tuple[list[ContactSurface], list[float]]:
+    """Soles held flat and their heights [m] when standing on ``order[0]``."""
+    if posture:
+        return [order[0]], [0.0]
+    return [order[0], order[1]], [0.0, lift]
+
+
+def _add_frame(model: pin.Model, frame: FrameSpec, robot: str) -> None:
+    """Add a declared frame on a link of the model (an OP_FRAME at the given placement)."""
+    if model.existFrame(frame.name):
+        raise ConfigError(f"declared frame {frame.name!r} exists in the URDF already", robot)
+    if not model.existBodyName(frame.parent):
+        links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
+        raise LinkNotFound(frame.parent, links)
+    parent = model.getFrameId(frame.parent, pin.FrameType.BODY)
+    body = model.frames[parent]
+    placement = body.placement * pin.SE3(
+        pin.rpy.rpyToMatrix(np.array(frame.rpy)), np.array(frame.xyz)
+    )
+    model.addFrame(
+        pin.Frame(frame.name, body.parentJoint, parent, placement, pin.FrameType.OP_FRAME)
+    )
+
+
 def _with_posture(
-    model: pin.Model, q: np.ndarray, posture: Mapping[str, float], elastic: set[str]
+    model: pin.Model,
+    q: np.ndarray,
+    posture: Mapping[str, float],
+    elastic: set[str],
+    what: str = "one-foot",
 ) -> np.ndarray:
     """``q`` with the named joints set to the posture's angles [rad]."""
     q = q.copy()
@@ -290,12 +361,12 @@ def _with_posture(
         if not model.existJointName(joint):
             raise JointNotFound(joint, list(model.names)[1:])
         if joint in elastic:
-            raise ConfigError(f"one-foot posture names the elastic joint {joint!r}")
+            raise ConfigError(f"{what} posture names the elastic joint {joint!r}")
         jmodel = model.joints[model.getJointId(joint)]
         if jmodel.nq != 1:
-            raise ConfigError(f"one-foot posture: joint {joint!r} has {jmodel.nq} coordinates")
+            raise ConfigError(f"{what} posture: joint {joint!r} has {jmodel.nq} coordinates")
         if not np.isfinite(angle):
-            raise ConfigError(f"one-foot posture: joint {joint!r} has angle {angle!r}")
+            raise ConfigError(f"{what} posture: joint {joint!r} has angle {angle!r}")
         q[jmodel.idx_q] = angle
     return q
 

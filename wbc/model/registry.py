@@ -33,6 +33,24 @@ class ContactSpec:
 
 
 @dataclass(frozen=True)
+class FrameSpec:
+    """A frame declared on a body of the URDF (e.g. a sole under an ankle link).
+
+    Attributes:
+        name: Frame name (must not exist in the URDF).
+        parent: The URDF link (body) it is attached to.
+        xyz: Its origin in the parent link's frame [m], shape (3,).
+        rpy: Its orientation relative to the parent link, roll-pitch-yaw [rad] (URDF
+            convention: R = Rz(yaw) Ry(pitch) Rx(roll)).
+    """
+
+    name: str
+    parent: str
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
 class RobotSpec:
     """One robot as declared in ``robots/<name>.toml``.
 
@@ -53,6 +71,13 @@ class RobotSpec:
         gains: Gain presets declared for the robot (see :mod:`wbc.controllers.gains`).
         joint_groups: Named groups of joints used by the gain presets.
         contact_legs: The joint group (leg) that carries each contact.
+        frames: Frames added to the URDF's bodies (``[frames.<name>]``: parent, xyz, rpy).
+        standing_posture_deg: Reference posture of the two-feet standing configuration,
+            joint name → angle [deg], over the SRDF state (or the neutral configuration);
+            the standing solver makes it exact (soles flat, CoM over the support).
+        mirror_prefixes: (left, right) joint-name prefixes, e.g. ("l_", "r_"): the standing
+            posture on the second contact is the mirror image of ``one_foot_posture_deg``
+            (see :func:`wbc.model.mirror.mirror_posture`); empty: no mirror declared.
         file: The TOML file this was read from.
     """
 
@@ -71,6 +96,9 @@ class RobotSpec:
         default_factory=dict, hash=False, compare=False
     )
     contact_legs: dict[str, str] = field(default_factory=dict, hash=False, compare=False)
+    frames: tuple[FrameSpec, ...] = ()
+    standing_posture_deg: dict[str, float] = field(default_factory=dict, hash=False, compare=False)
+    mirror_prefixes: tuple[str, ...] = ()
     file: str = ""
 
     def resolve(self, location: str) -> Path:
@@ -111,8 +139,12 @@ _KEYS = {
     "gains",
     "joint_groups",
     "contact_legs",
+    "frames",
+    "standing_posture_deg",
+    "mirror_prefixes",
 }
 _CONTACT_KEYS = {"frame", "x", "y", "friction", "torsional_friction", "mesh"}
+_FRAME_KEYS = {"parent", "xyz", "rpy"}
 
 
 def list_robots() -> list[str]:
@@ -174,6 +206,20 @@ def robot_spec(name: str) -> RobotSpec:
     bad_angles = sorted(j for j, a in one_foot.items() if not math.isfinite(a))
     if bad_angles:
         raise ConfigError(f"one_foot_posture_deg: non-finite angles for {bad_angles}", str(path))
+    standing = _posture_table(raw, "standing_posture_deg", str(path))
+    frames = tuple(_frame_spec(n, t, str(path)) for n, t in raw.get("frames", {}).items())
+    mirror = raw.get("mirror_prefixes", [])
+    if not (
+        isinstance(mirror, list)
+        and len(mirror) in (0, 2)
+        and all(isinstance(m, str) and m for m in mirror)
+        and len(set(mirror)) == len(mirror)
+    ):
+        raise ConfigError(
+            f"mirror_prefixes = {mirror!r}: two different non-empty strings (left, right), "
+            'e.g. ["l_", "r_"]',
+            str(path),
+        )
     try:
         return RobotSpec(
             name=str(raw.get("name", name)),
@@ -189,7 +235,46 @@ def robot_spec(name: str) -> RobotSpec:
             gains=dict(raw.get("gains", {})),
             joint_groups={k: tuple(v) for k, v in raw.get("joint_groups", {}).items()},
             contact_legs={str(k): str(v) for k, v in raw.get("contact_legs", {}).items()},
+            frames=frames,
+            standing_posture_deg=standing,
+            mirror_prefixes=tuple(mirror),
             file=str(path),
         )
     except KeyError as err:
         raise ConfigError(f"missing key {err}", str(path)) from err
+
+
+def _posture_table(raw: dict[str, Any], key: str, where: str) -> dict[str, float]:
+    """A ``joint = angle [deg]`` table, every angle a finite number."""
+    try:
+        table = {str(k): float(v) for k, v in raw.get(key, {}).items()}
+    except (AttributeError, TypeError, ValueError) as err:
+        raise ConfigError(f"{key}: {err!r} (joint = angle [deg])", where) from err
+    bad = sorted(j for j, a in table.items() if not math.isfinite(a))
+    if bad:
+        raise ConfigError(f"{key}: non-finite angles for {bad}", where)
+    return table
+
+
+def _frame_spec(name: str, table: Any, where: str) -> FrameSpec:
+    """A ``[frames.<name>]`` table: parent link, xyz [m], rpy [rad]."""
+    if not isinstance(table, dict):
+        raise ConfigError(f"frame {name!r}: a table with keys {sorted(_FRAME_KEYS)}", where)
+    bad = set(table) - _FRAME_KEYS
+    if bad:
+        raise ConfigError(
+            f"frame {name!r}: unknown keys {sorted(bad)}; valid: {sorted(_FRAME_KEYS)}", where
+        )
+    if "parent" not in table:
+        raise ConfigError(f"frame {name!r}: missing key 'parent' (a URDF link)", where)
+    vectors = []
+    for key in ("xyz", "rpy"):
+        value = table.get(key, [0.0, 0.0, 0.0])
+        try:
+            vec = tuple(float(x) for x in value)
+        except (TypeError, ValueError) as err:
+            raise ConfigError(f"frame {name!r}: {key} = {value!r}: 3 numbers", where) from err
+        if len(vec) != 3 or not all(math.isfinite(x) for x in vec):
+            raise ConfigError(f"frame {name!r}: {key} = {value!r}: 3 finite numbers", where)
+        vectors.append(vec)
+    return FrameSpec(name=name, parent=str(table["parent"]), xyz=vectors[0], rpy=vectors[1])

@@ -10,11 +10,17 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import (
+    ChoiceError,
+    ConfigError,
     ContactNotFound,
     FrameNotFound,
     InvalidState,
     JointNotFound,
 )
+
+CONTACT_SETS = ("two-feet", "left-foot", "right-foot")
+"""Contact sets a stance is chosen by: both feet, or one of them. The feet are the first two
+declared contacts, left then right (``robots/*.toml`` declares them in that order)."""
 
 
 @dataclass(frozen=True)
@@ -95,13 +101,17 @@ class Robot:
         actuated_v: Velocity indices of the actuated joints, shape (na,) (derived).
         actuated_q: Configuration indices of the actuated joints, shape (na,) (derived).
         q0: Standing configuration (both soles flat on z = 0), shape (nq,).
-        q0_left_foot: Standing on the left sole, the other foot lifted, shape (nq,), or None.
+        q0_left_foot: Standing on the left sole, the other foot lifted, shape (nq,), or None
+            (the same array as ``q0_one_foot[<first contact>]``).
         floating_base: Whether the root joint is a free flyer.
         urdf: The URDF text the model was built from (elastic annotations included).
         package_dirs: Folders that ``package://`` mesh URIs resolve against.
         gain_presets: The robot's declared gain presets (from ``robots/``), possibly empty.
         joint_groups: Named groups of joints (legs, arms, torso) used by gain presets.
         contact_legs: The joint group carrying each contact (for stance/swing gains).
+        q0_one_foot: Standing on one sole, the other foot lifted: contact name → configuration,
+            shape (nq,) each (CoM over that sole's centre, that sole flat on z = 0). Filled
+            from ``q0_left_foot`` for the first contact when not given.
     """
 
     name: str
@@ -120,9 +130,12 @@ class Robot:
     gain_presets: Mapping[str, Any] = field(default_factory=dict)
     joint_groups: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     contact_legs: Mapping[str, str] = field(default_factory=dict)
+    q0_one_foot: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         model = self.model
+        if not self.q0_one_foot and self.q0_left_foot is not None and self.contacts:
+            self.q0_one_foot = {next(iter(self.contacts)): self.q0_left_foot}
         self.actuated_v = np.array(
             [model.joints[self.joint_id(n)].idx_v for n in self.actuated_joints], dtype=int
         )
@@ -196,6 +209,56 @@ class Robot:
     def contact_list(self, names: Sequence[str]) -> list[ContactSurface]:
         """The declared contacts ``names``, in order (each checked as :meth:`contact`)."""
         return [self.contact(n) for n in names]
+
+    @property
+    def q0_right_foot(self) -> np.ndarray | None:
+        """Standing on the second declared contact (the right sole), shape (nq,), or None."""
+        names = list(self.contacts)
+        return self.q0_one_foot.get(names[1]) if len(names) > 1 else None
+
+    def contact_set(self, which: str) -> tuple[str, ...]:
+        """The contacts of a stance named as in :data:`CONTACT_SETS`.
+
+        Args:
+            which: ``"two-feet"`` (the first two declared contacts), ``"left-foot"`` (the
+                first) or ``"right-foot"`` (the second).
+
+        Raises:
+            ChoiceError: ``which`` is not in :data:`CONTACT_SETS`.
+            ConfigError: The robot declares too few contacts for that stance.
+        """
+        if which not in CONTACT_SETS:
+            raise ChoiceError("contacts", which, CONTACT_SETS)
+        names = list(self.contacts)
+        needed = 1 if which == "left-foot" else 2
+        if len(names) < needed:
+            raise ConfigError(
+                f"stance {which!r} needs {needed} declared contacts; {self.name} has {names}",
+                self.name,
+            )
+        if which == "two-feet":
+            return tuple(names[:2])
+        return (names[0],) if which == "left-foot" else (names[1],)
+
+    def standing_configuration(self, contacts: Sequence[str]) -> np.ndarray:
+        """The standing configuration on ``contacts``, shape (nq,) (not a copy).
+
+        ``q0`` for all the declared contacts (or any two), ``q0_one_foot[c]`` for one.
+
+        Raises:
+            ContactNotFound: A name is not a declared contact.
+            ConfigError: No standing configuration is declared on that single contact.
+        """
+        names = [self.contact(c).name for c in contacts]
+        if len(names) != 1:
+            return self.q0
+        if names[0] not in self.q0_one_foot:
+            raise ConfigError(
+                f"no standing configuration on {names[0]!r} alone: pass q_desired "
+                f"(the robot declares one-foot standing on {sorted(self.q0_one_foot)})",
+                self.name,
+            )
+        return self.q0_one_foot[names[0]]
 
     def joint_positions(self, q: np.ndarray) -> np.ndarray:
         """Actuated joint angles q_j from a configuration, shape (na,) [rad]."""

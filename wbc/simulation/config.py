@@ -19,7 +19,7 @@ see :mod:`wbc.simulation.expressions`)::
     gravity = [0, 0, -9.81]           # optional [m/s²]
 
     [initial_state]
-    configuration = "q0"              # q0 | q0_left_foot | a list of nq numbers
+    configuration = "q0"              # q0 | q0_left_foot | q0_right_foot | nq numbers
     velocity = [...]                  # optional, nv numbers
     seed = 1                          # optional random joint perturbation (Simulator.reset)
 
@@ -196,9 +196,10 @@ def load_simulation(path: str | Path) -> Simulator:
         options["gravity"] = ctx.vector("simulation", "gravity", sim_table["gravity"])
     configuration = init.get("configuration", "q0")
     if isinstance(configuration, str):
-        if configuration not in ("q0", "q0_left_foot"):
+        if configuration not in ("q0", "q0_left_foot", "q0_right_foot"):
             raise ConfigError(
-                f"configuration {configuration!r}: use 'q0', 'q0_left_foot' or a list",
+                f"configuration {configuration!r}: use 'q0', 'q0_left_foot', "
+                "'q0_right_foot' or a list",
                 ctx.where("initial_state", "configuration"),
             )
         q0 = getattr(robot, configuration)
