@@ -1,6 +1,7 @@
 """The robot registry is consistent and its robots stand as declared."""
 
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -17,7 +18,7 @@ def robot(request):
 
 
 def test_registry_lists_declared_robots():
-    assert {"icub", "talos"} <= set(list_robots())
+    assert {"g1", "icub", "talos"} <= set(list_robots())
 
 
 @pytest.mark.parametrize("name", list_robots())
@@ -29,8 +30,14 @@ def test_every_declared_file_and_frame_exists(name):
     model = pin.buildModelFromUrdf(str(spec.urdf_path))
     for joint in spec.locked_joints:
         assert model.existJointName(joint), joint
+    for frame in spec.frames:  # declared frames hang on URDF links and are new
+        assert model.existBodyName(frame.parent), frame.parent
+        assert not model.existFrame(frame.name), frame.name
+    declared = {f.name for f in spec.frames}
+    for joint in [*spec.one_foot_posture_deg, *spec.standing_posture_deg]:
+        assert model.existJointName(joint), joint
     for contact in spec.contacts:
-        assert model.existFrame(contact.frame), contact.frame
+        assert model.existFrame(contact.frame) or contact.frame in declared, contact.frame
         assert contact.x[0] < contact.x[1] and contact.y[0] < contact.y[1]
         assert contact.friction > 0 and contact.torsional_friction >= 0
         if contact.mesh:
@@ -109,22 +116,27 @@ def _one_foot_residual(robot, q):
 
 
 def test_one_foot_configuration(robot):
-    left, right = list(robot.contacts.values())
+    """On either foot: that sole flat on z = 0, the CoM over its centre, the other foot off the
+    ground (where the posture puts it, or both soles flat with the declared lift)."""
     spec = robot_spec(robot.name)
-    data, com = _sole_state(robot, robot.q0_left_foot)
-    pl, pr = data.oMf[left.frame_id], data.oMf[right.frame_id]
-    np.testing.assert_allclose(
-        (left.corners() @ pl.rotation.T + pl.translation)[:, 2], 0, atol=1e-6
-    )
-    lifted = right.corners() @ pr.rotation.T + pr.translation
-    if spec.one_foot_posture_deg:  # the swing foot is where the posture puts it, off the ground
-        assert lifted[:, 2].min() > 0.01
-    else:
-        np.testing.assert_allclose(lifted[:, 2], spec.swing_foot_lift, atol=1e-6)
-    sole = left.corners() @ pl.rotation.T + pl.translation
-    assert _inside_convex_polygon(com[:2], sole[:, :2])
-    centre = pl.act(left.center)
-    np.testing.assert_allclose(com[:2], centre[:2], atol=1e-6)
+    assert set(robot.q0_one_foot) == set(robot.contacts)
+    assert robot.q0_left_foot is robot.q0_one_foot[next(iter(robot.contacts))]
+    for which in ("left-foot", "right-foot"):
+        (stance_name,) = robot.contact_set(which)
+        stance = robot.contact(stance_name)
+        swing = next(c for c in robot.contacts.values() if c.name != stance_name)
+        q = robot.standing_configuration((stance_name,))
+        data, com = _sole_state(robot, q)
+        ps, pw = data.oMf[stance.frame_id], data.oMf[swing.frame_id]
+        sole = stance.corners() @ ps.rotation.T + ps.translation
+        np.testing.assert_allclose(sole[:, 2], 0, atol=1e-6)
+        lifted = swing.corners() @ pw.rotation.T + pw.translation
+        if spec.one_foot_posture_deg:  # the swing foot is where the posture puts it
+            assert lifted[:, 2].min() > 0.01
+        else:
+            np.testing.assert_allclose(lifted[:, 2], spec.swing_foot_lift, atol=1e-6)
+        assert _inside_convex_polygon(com[:2], sole[:, :2])
+        np.testing.assert_allclose(com[:2], ps.act(stance.center)[:2], atol=1e-6)
 
 
 def test_one_foot_configuration_is_the_closest_to_the_declared_posture():
@@ -227,10 +239,14 @@ def test_icub_sole_rectangles_match_the_foot_meshes():
         np.testing.assert_allclose(in_sole[:, 1].max(), contact.y_range[1], atol=2e-3)
 
 
-def test_geometry_is_loaded_for_visualization():
-    robot = wbc.load_robot("icub")
+@pytest.mark.parametrize("name", list_robots())
+def test_geometry_is_loaded_for_visualization(name):
+    robot = wbc.load_robot(name)
     assert robot.visual_model.ngeoms > 10
-    assert all(g.meshPath for g in robot.visual_model.geometryObjects)
+    # primitives (boxes, cylinders) carry their kind as meshPath; meshes a file path
+    objects = robot.visual_model.geometryObjects
+    meshes = [g.meshPath for g in objects if isinstance(g.geometry, pin.hppfcl.BVHModelBase)]
+    assert meshes and all(Path(m).is_file() for m in meshes)
 
 
 # ---------------------------------------------------------------- bad input
