@@ -39,6 +39,41 @@ def test_balance_talos_two_feet_rigid(tmp_path):
     assert json.loads(out.read_text())["qp_status_counts"] == {"OK": 500}
 
 
+@pytest.mark.parametrize("sim", ["rigid", "frictional"])
+def test_balance_g1(tmp_path, sim):
+    """G1's default run (3 cm, 0.3 Hz sinusoid, two feet), shortened to one period: every QP
+    OK, CoM RMS under 1 mm (measured over the full 10 s: 0.011 mm in either simulator), feet
+    still (measured: slip 0.003 mm, no lift, frictional)."""
+    out = tmp_path / "g1.json"
+    argv = ["balance", "--robot", "g1", "--sim", sim, "--duration", "3.4", "--json", str(out)]
+    assert main(argv) == 0
+    result = json.loads(out.read_text())
+    assert result["qp_status_counts"] == {"OK": 3400}
+    assert result["com_rms_m"] < 1e-3 and not result["fell"] and not result["diverged"]
+    assert result["foot_slip_max_m"] < 1e-4 and result["foot_lift_max_m"] < 1e-4
+
+
+@pytest.mark.parametrize("robot", ["icub", "g1"])
+@pytest.mark.parametrize("contacts", ["left-foot", "right-foot"])
+def test_stability_on_either_foot(tmp_path, robot, contacts):
+    """``--contacts right-foot`` loads (it once failed: no standing configuration on
+    'r_sole' alone) and the default law is stable on either foot."""
+    out = tmp_path / "s.json"
+    argv = ["stability", "--robot", robot, "--contacts", contacts, "--json", str(out)]
+    assert main(argv) == 0
+    result = json.loads(out.read_text())
+    assert result["contacts"] == contacts and result["max_real"] < -0.5
+
+
+def test_balance_on_the_right_foot(tmp_path):
+    out = tmp_path / "right.json"
+    argv = ["balance", "--contacts", "right-foot", "--sim", "rigid", "--amplitude", "0.01"]
+    assert main([*argv, "--duration", "1.0", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert result["spec"]["contacts"] == "right-foot"
+    assert result["qp_status_counts"] == {"OK": 1000} and result["com_rms_m"] < 1e-3
+
+
 def test_stability_json(tmp_path):
     out = tmp_path / "stability.json"
     assert (

@@ -4,6 +4,8 @@ are measured on demand, not in tests)."""
 import json
 import math
 
+import pytest
+
 from wbc.cli import main
 
 FIELDS = {
@@ -27,9 +29,10 @@ FIELDS = {
 }
 
 
-def test_bench_quick_reports_every_field(tmp_path, capsys):
+@pytest.mark.parametrize("robot", ["icub", "g1"])
+def test_bench_quick_reports_every_field(tmp_path, capsys, robot):
     out = tmp_path / "bench.json"
-    assert main(["bench", "--quick", "--json", str(out)]) == 0
+    assert main(["bench", "--robot", robot, "--quick", "--json", str(out)]) == 0
     result = json.loads(out.read_text())
     assert set(result) >= FIELDS
     for key in FIELDS:

@@ -15,3 +15,8 @@ def icub():
 @pytest.fixture(scope="session")
 def talos():
     return wbc.load_robot("talos")
+
+
+@pytest.fixture(scope="session")
+def g1():
+    return wbc.load_robot("g1")

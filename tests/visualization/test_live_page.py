@@ -1,4 +1,4 @@
-"""The live meshcat page, opened in headless Chromium, shows iCub standing upright.
+"""The live meshcat page, opened in headless Chromium, shows iCub (and G1) standing upright.
 
 The frame is pushed once and the stream is idle when the screenshot is taken (screenshotting
 while frames stream can hang). Chromium's virtual-time budget lets the page connect to the
@@ -24,13 +24,17 @@ def _browser():
     return None
 
 
+HEIGHTS = {"icub": 1.05, "g1": 1.32}
+"""Robot heights [m], for the camera."""
+
+
 def _capture(browser, robot, tmp_path, budget_ms):
     """A headless-Chromium screenshot of a live viewer showing ``robot`` at q0, (H, W, 3)."""
     import matplotlib.image
 
     with Viewer(robot) as viewer:
         viewer.display(robot.q0, 0.0, force=True)
-        viewer.set_camera(*default_camera(1.05))
+        viewer.set_camera(*default_camera(HEIGHTS[robot.name]))
         viewer.flush()
         png = tmp_path / f"live-{budget_ms}.png"
         flags = [
@@ -47,11 +51,12 @@ def _capture(browser, robot, tmp_path, budget_ms):
     return matplotlib.image.imread(png)[..., :3]
 
 
-def test_live_page_shows_the_robot_upright(tmp_path):
+@pytest.mark.parametrize("name", sorted(HEIGHTS))
+def test_live_page_shows_the_robot_upright(name, tmp_path):
     browser = _browser()
     if browser is None:
         pytest.skip("no chromium: run .ci/install-browser (apt-get install chromium)")
-    robot = wbc.load_robot("icub")
+    robot = wbc.load_robot(name)
     # The meshes reach the page over the websocket in real time, not in Chromium's virtual
     # time: on a loaded machine the first capture can come before them. Two tries, the second
     # with a longer budget.

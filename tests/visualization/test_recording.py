@@ -105,14 +105,30 @@ def _screenshot(browser, html_path, png_path, profile):
     return matplotlib.image.imread(png_path)[..., :3]
 
 
-def test_replay_renders_an_upright_robot_in_headless_chromium(icub, tmp_path):
+def _balancing(robot, duration=0.2):
+    """Times and configurations of a short recorded balancing run (rigid simulator)."""
+    from wbc.experiments.balance import BalanceSpec, run_balance
+
+    spec = BalanceSpec(robot=robot.name, duration=duration, sim="rigid", amplitude=0.03)
+    series = run_balance(spec, robot=robot, keep_series=True, progress=False).series
+    return series["time"], series["q"]
+
+
+# robot, height [m] for the camera, recorded frames
+REPLAYS = {"icub": (1.05, lambda r: _run(r, n=2)), "g1": (1.32, _balancing)}
+
+
+@pytest.mark.parametrize("name", sorted(REPLAYS))
+def test_replay_renders_an_upright_robot_in_headless_chromium(name, request, tmp_path):
     browser = _browser()
     if browser is None:
         pytest.skip("no chromium: run .ci/install-browser (apt-get install chromium)")
-    camera = default_camera(1.05)  # iCub is about 1.05 m tall
-    robot_html = record_html(icub, *_run(icub, n=2), tmp_path / "robot.html", camera=camera)
-    empty = Recorder(icub, show_com=False, show_contacts=False)
-    empty.add(0.0, icub.q0)
+    shown = request.getfixturevalue(name)  # iCub, or G1 after a recorded balancing run
+    height_m, frames = REPLAYS[name]
+    camera = default_camera(height_m)
+    robot_html = record_html(shown, *frames(shown), tmp_path / "robot.html", camera=camera)
+    empty = Recorder(shown, show_com=False, show_contacts=False)
+    empty.add(0.0, shown.q0)
     for container in (empty.scene.visuals, empty.scene.visual_paths, empty._first, empty._tracks):
         container.clear()  # same page, camera and grid, no robot
     empty_html = empty.save(tmp_path / "empty.html", camera=camera)
@@ -125,7 +141,7 @@ def test_replay_renders_an_upright_robot_in_headless_chromium(icub, tmp_path):
     cols = np.flatnonzero(diff.sum(axis=0) > 2)
     assert diff.sum() > 2000, "the robot is not in the picture"
     height, width = np.ptp(rows), np.ptp(cols)
-    assert height > 150, height  # a ~1 m robot fills a good part of the 600 px
+    assert height > 150, height  # a 1 m robot or more fills a good part of the 600 px
     assert height > 1.5 * width, (height, width)  # standing humanoid seen from the front
     assert rows.min() > 20 and rows.max() < 580  # head and feet inside the frame
     with open(os.environ.get("WBC_SCREENSHOT_LOG", os.devnull), "a") as log:
