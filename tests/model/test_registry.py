@@ -317,6 +317,56 @@ def test_registry_one_foot_posture_is_validated(tmp_path, monkeypatch, text, mat
         robot_spec("bad")
 
 
+@pytest.mark.parametrize(
+    "text,match",
+    [
+        ('mirror_prefixes = ["l_"]\n', "mirror_prefixes"),
+        ('mirror_prefixes = ["l_", "l_"]\n', "mirror_prefixes"),
+        ("[standing_posture_deg]\nl_knee = inf\n", "non-finite"),
+        ("[frames.sole]\nxyz = [0, 0, 0]\n", "missing key 'parent'"),
+        ('[frames.sole]\nparent = "foot"\nxyz = [0, 0]\n', "3 finite numbers"),
+        ('[frames.sole]\nparent = "foot"\nrpy = "up"\n', "3 numbers"),
+        ('[frames.sole]\nparent = "foot"\norigin = [0, 0, 0]\n', "origin"),
+    ],
+)
+def test_registry_frames_and_postures_are_validated(tmp_path, monkeypatch, text, match):
+    (tmp_path / "bad.toml").write_text('name = "bad"\nurdf = "x.urdf"\n' + text)
+    import wbc.model.registry as registry
+
+    monkeypatch.setattr(registry, "data_dir", lambda name: tmp_path)
+    with pytest.raises(wbc.ConfigError, match=match):
+        robot_spec("bad")
+
+
+@pytest.mark.parametrize(
+    "frame, error, match",
+    [
+        (wbc.model.FrameSpec("sole", "no_such_link"), wbc.exceptions.LinkNotFound, "no_such"),
+        (wbc.model.FrameSpec("l_sole", "l_ankle_2"), wbc.ConfigError, "exists in the URDF"),
+    ],
+)
+def test_bad_declared_frame_is_refused(frame, error, match):
+    spec = robot_spec("icub")
+    with pytest.raises(error, match=match):
+        build_robot(
+            spec.urdf_path.read_text(), name="icub", floating_base=True, frames=[frame],
+            geometry=False,
+        )  # fmt: skip
+
+
+def test_declared_frame_is_placed_on_its_link():
+    """G1's sole frames: 35 mm under the ankle roll link's origin, axes parallel to it."""
+    robot = wbc.load_robot("g1", geometry=False)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.q0)
+    for side in ("left", "right"):
+        link = data.oMf[robot.frame_id(f"{side}_ankle_roll_link")]
+        sole = data.oMf[robot.frame_id(f"{side}_sole")]
+        offset = link.actInv(sole)
+        np.testing.assert_allclose(offset.translation, [0, 0, -0.035], atol=1e-12)
+        np.testing.assert_allclose(offset.rotation, np.eye(3), atol=1e-12)
+
+
 def test_nan_state_is_rejected():
     robot = wbc.load_robot("icub", geometry=False)
     q = robot.q0.copy()

@@ -208,3 +208,16 @@ def test_cli_serial_run_writes_table_and_plot(tmp_path, capsys):
     assert "1 raised" in capsys.readouterr().out
     args = _parser().parse_args(["sweep", str(path), "--dry-run"])
     assert args.func(args) == 0
+
+
+def test_sweep_over_g1_stances():
+    """A sweep reaches G1 and every stance (``contacts`` includes the right foot)."""
+    spec = {
+        "base": {"robot": "g1", "sim": "rigid", "duration": 0.2, "amplitude": 0.01},
+        "grid": {"contacts": ["two-feet", "left-foot", "right-foot"]},
+    }
+    rows = run_serial(parse_sweep(spec).points())
+    assert [r["contacts"] for r in rows] == ["two-feet", "left-foot", "right-foot"]
+    for row in rows:
+        assert row["error"] == "" and row["bounded"], row
+        assert json.loads(row["qp_status_counts"]) == {"OK": 200}
