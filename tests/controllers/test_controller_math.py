@@ -239,11 +239,30 @@ def test_unknown_contact(robot):
     assert info.value.available == ["l_sole", "r_sole"]
 
 
-def test_one_foot_without_a_standing_configuration_needs_q_desired(robot):
+def test_one_foot_stands_on_the_declared_configuration(robot):
+    """Either foot has a standing configuration (the right one once had none)."""
+    for contact in robot.contacts:
+        ctrl = momentum_balance(robot, (contact,), "classical")
+        np.testing.assert_array_equal(ctrl.q_desired, robot.q0_one_foot[contact])
+
+
+def test_one_foot_without_a_standing_configuration_needs_q_desired():
+    """A posture declared for the left foot without a mirror rule: no right-foot stance."""
+    from wbc.model import build_robot, robot_spec
+
+    spec = robot_spec("icub")
+    robot = build_robot(
+        spec.urdf_path.read_text(), name="icub", floating_base=True, contacts=spec.contacts,
+        locked_joints=spec.locked_joints, srdf=spec.srdf_path,
+        standing_state=spec.standing_state, geometry=False,
+        one_foot_posture={j: np.deg2rad(a) for j, a in spec.one_foot_posture_deg.items()},
+        gain_presets=spec.gains, joint_groups=spec.joint_groups, contact_legs=spec.contact_legs,
+    )  # fmt: skip
+    assert robot.q0_right_foot is None
     with pytest.raises(ConfigError) as info:
         momentum_balance(robot, ("r_sole",), "classical")
-    assert "q_desired" in str(info.value)
-    # Mirror of the left-foot standing posture is not needed: any given q_desired is used.
+    assert "q_desired" in str(info.value) and "l_sole" in str(info.value)
+    # any given q_desired is used
     ctrl = MomentumBalanceController(robot, ("r_sole",), "classical", q_desired=robot.q0)
     np.testing.assert_array_equal(ctrl.q_desired, robot.q0)
 
