@@ -237,3 +237,35 @@ def test_transform_packing_matches_umsgpack():
     assert pack_transforms(paths, M) == [
         pack_set_transform(p, m) for p, m in zip(paths, M, strict=True)
     ]
+
+
+def _stl_triangles(path: str) -> int:
+    """Triangle count of an STL file, read independently (binary header or ASCII facets)."""
+    raw = Path(path).read_bytes()
+    if raw[:5].lower() == b"solid" and b"facet" in raw[:1000]:
+        return raw.count(b"facet normal")
+    return int(np.frombuffer(raw[80:84], dtype="<u4")[0])
+
+
+def test_g1_stl_meshes_complete_at_pinocchio_placements_feet_on_ground(g1):
+    """Every STL of G1 arrives whole, placed where Pinocchio puts it, and each foot's visual
+    mesh rests on the ground: its bottom is 0.4 mm below z = 0, the sole plane that the
+    collision spheres (not this mesh) give."""
+    v = Viewer(g1, port=free_port(), zmq_port=free_port(), show_contacts=False)
+    try:
+        assert v.display(g1.q0, force=True)
+        transforms, objects, _ = server_scene(v)
+    finally:
+        v.close()
+    root = v.scene.root
+    for name, oMg in geometry_placements(g1, g1.q0).items():
+        np.testing.assert_allclose(transforms[f"{root}/visuals/{name}"], oMg, atol=1e-9)
+    for g in g1.visual_model.geometryObjects:
+        assert g.meshPath.lower().endswith(".stl"), g.meshPath
+        obj = objects[f"{root}/visuals/{g.name}"]
+        assert len(object_faces(obj)) == _stl_triangles(g.meshPath), g.name
+    for foot in ("left_ankle_roll_link_0", "right_ankle_roll_link_0"):
+        M = transforms[f"{root}/visuals/{foot}"]  # world placement (the root shift aside)
+        verts = object_vertices(objects[f"{root}/visuals/{foot}"])
+        world = verts @ M[:3, :3].T + M[:3, 3]
+        assert abs(world[:, 2].min()) < 1e-3, (foot, world[:, 2].min())
