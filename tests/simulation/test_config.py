@@ -139,3 +139,15 @@ def test_bad_values(tmp_path):
         load_simulation(write(tmp_path, "[robot\nname="))
     with pytest.raises(ConfigError):
         load_simulation(tmp_path / "missing.toml")
+
+
+@pytest.mark.parametrize(
+    "configuration, contact", [("q0_left_foot", "l_sole"), ("q0_right_foot", "r_sole")]
+)
+def test_one_foot_initial_configuration(tmp_path, configuration, contact):
+    text = (
+        '[robot]\nname = "icub"\n[simulation]\ncontact_model = "rigid"\n'
+        f'contacts = ["{contact}"]\n[initial_state]\nconfiguration = "{configuration}"\n'
+    )
+    sim = load_simulation(write(tmp_path, text))
+    np.testing.assert_array_equal(sim.q, sim.robot.q0_one_foot[contact])
