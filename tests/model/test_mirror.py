@@ -155,3 +155,17 @@ def test_icub_right_foot_is_stable_with_the_real_model():
     icub = wbc.load_robot("icub", geometry=False)
     for which in ("left-foot", "right-foot"):
         assert _spectrum(icub, icub.contact_set(which)[0])[0] < -0.5
+
+
+def test_a_joint_locked_on_one_side_keeps_its_mirror_at_the_standing_value():
+    """Locking r_elbow drops it from the mirrored posture (it once had no joint to go to)."""
+    icub = wbc.load_robot("icub", locked_joints=["r_elbow"], geometry=False)
+    assert "r_elbow" not in icub.actuated_joints
+    q = icub.q0_right_foot
+    angles = dict(zip(icub.actuated_joints, icub.joint_positions(q), strict=True))
+    full = wbc.load_robot("icub", geometry=False)
+    q_full = full.joint_positions(full.q0_right_foot)
+    full_angles = dict(zip(full.actuated_joints, q_full, strict=True))
+    # with r_elbow free, l_elbow takes r_elbow's left-foot 45°; locked, it keeps its standing
+    # value
+    assert abs(angles["l_elbow"] - full_angles["l_elbow"]) > np.deg2rad(5)

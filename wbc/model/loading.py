@@ -17,7 +17,7 @@ from ..exceptions import (
     ResourceNotFound,
 )
 from . import elastic as elastic_mod
-from .mirror import mirror_posture
+from .mirror import mirror_joint_name, mirror_posture
 from .registry import ContactSpec, FrameSpec, robot_spec
 from .robot import ContactSurface, ElasticJoint, Robot
 from .standing import compute_standing_configuration, preload_elastic_joints
@@ -273,9 +273,13 @@ def build_robot(
             stances: list[tuple[int, dict[str, float]]] = [(0, left)]
             if not one_foot_posture:
                 stances.append((1, {}))
-            elif mirror_prefixes:
-                right = mirror_posture(model, q0, left, mirror_prefixes)
-                stances.append((1, {j: a for j, a in right.items() if j not in lock_names}))
+            elif mirror_prefixes:  # joints whose mirror is locked keep their standing value
+                kept = {
+                    j: a
+                    for j, a in left.items()
+                    if mirror_joint_name(j, mirror_prefixes) not in lock_names
+                }
+                stances.append((1, mirror_posture(model, q0, kept, mirror_prefixes)))
             for stance, posture in stances:
                 order = [feet[stance], feet[1 - stance]]
                 q_one = _with_posture(model, q0, posture, elastic_names)
