@@ -50,3 +50,31 @@ def test_kernels_built_against_other_libraries_are_refused(monkeypatch):
     assert wbc.kernels.load() is None
     assert "reinstall" in wbc.kernels.unavailable_reason()
     assert "0.0.1" in wbc.kernels.unavailable_reason()
+
+
+def test_the_type_stubs_describe_the_compiled_module():
+    """stubs/_wbc_kernels.pyi (installed beside the module) names exactly what the module
+    exports: its classes, their public methods and properties, and the result codes."""
+    import ast
+    import pathlib
+
+    module = wbc.kernels.load()
+    if module is None:
+        pytest.skip("the compiled kernels are not installed")
+    stub = ast.parse(
+        (pathlib.Path(__file__).parents[1] / "stubs" / "_wbc_kernels.pyi").read_text()
+    )
+    classes = {n.name: n for n in stub.body if isinstance(n, ast.ClassDef)}
+    for name in ("MomentumBalanceKernel", "ContactStepKernel", "Code", "Law"):
+        assert name in classes and hasattr(module, name)
+    for name in ("MomentumBalanceKernel", "ContactStepKernel"):
+        declared = {
+            n.name if isinstance(n, ast.FunctionDef) else n.target.id  # type: ignore[union-attr]
+            for n in classes[name].body
+            if isinstance(n, ast.FunctionDef | ast.AnnAssign)
+        } - {"__init__"}
+        compiled = {a for a in dir(getattr(module, name)) if not a.startswith("_")}
+        assert declared == compiled, name
+    # the codes Python compares with: one source (the C++ enum), each declared in the stub
+    declared = {n.target.id for n in classes["Code"].body if isinstance(n, ast.AnnAssign)}
+    assert set(module.Code.names) <= declared

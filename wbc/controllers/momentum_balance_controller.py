@@ -47,18 +47,14 @@ from ..exceptions import ChoiceError, ConfigError, InfeasibleQP, InvalidParamete
 from ..model.centroidal import CentroidalState, solve_spd
 from ..model.robot import Robot
 from ..qp.contact_wrench_qp import FAILED, OK, ContactWrenchQP
-from ..qp.problem import Problem, Solution
+from ..qp.problem import INFINITY, Problem, Solution
 from ..references.com_trajectories import ComReference, Constant
 from ..tasks.momentum_task import MomentumTask
-from ..tasks.posture_reference import ComConsistentPosture
+from ..tasks.posture_reference import GN_CONVERGED, GN_DAMPING, ComConsistentPosture
 from ..tasks.posture_task import PostureTask
 from .gains import BalanceGains, MomentumGains, resolve_gains
 
 LAWS = ("default", "classical", "lemma2")
-_LAW_CODES = {"classical": 0, "lemma2": 1, "default": 2}
-# Result codes of the compiled tick (momentum_balance_kernel.cpp, enum Code).
-_KERNEL_OK, _KERNEL_NOT_FOUND, _KERNEL_BAD_DATA, _KERNEL_NON_FINITE, _KERNEL_BAD_STATE = range(5)
-
 PINV_DAMPING = 1e-10
 """λ² of the damped pseudo-inverse Λ⁺ = Λᵀ (Λ Λᵀ + λ² I)⁻¹ (Λ Λᵀ has entries ≈ 10–10⁴)."""
 
@@ -310,8 +306,10 @@ class MomentumBalanceController:
             return None
         frame_ids = np.array([self.robot.contact(c).frame_id for c in self.contacts], np.int32)
         kernel = module.MomentumBalanceKernel(
-            robot.model, frame_ids, _LAW_CODES[self.law], self.welded
+            robot.model, frame_ids, module.Law.names[self.law], self.welded
         )
+        kernel.set_numerics(PINV_DAMPING, INFINITY, GN_DAMPING, GN_CONVERGED)
+        self._codes = module.Code  # the compiled tick's result codes (defined in its C++)
         kernel.set_momentum_gains(np.asarray(self.momentum_task.kp, float), np.asarray(ki, float))
         kernel.set_posture_gains(self.posture_task.kp, np.asarray(posture_kd, float))
         kernel.set_desired(self.q_desired, np.ascontiguousarray(self.momentum_task.angular_map))
@@ -322,6 +320,7 @@ class MomentumBalanceController:
             np.zeros(0) if qp.torque_limits is None else qp.torque_limits,
             qp.regularization,
             solver.max_iter_outer,  # proxsuite's settings.max_iter (the outer loop)
+            solver.max_iter_in,  # and its settings.max_iter_in (each inner loop)
             solver.eps_abs,
             solver.tolerance,
         )
@@ -531,7 +530,7 @@ class MomentumBalanceController:
         except (TypeError, ValueError):  # not float vectors of the right size: convert
             q, v = self.robot.check_state(q, v)  # raises InvalidState, naming what is wrong
             code = kernel.compute(t, q, v, x_d, dx_d, ddx_d, out)
-        if code == _KERNEL_BAD_STATE:
+        if code == self._codes.BAD_STATE:
             self.robot.check_state(q, v)  # raises InvalidState, naming what is wrong
             raise InvalidParameter("com_reference", t, "the CoM reference is not finite here")
         self._kernel_ticks += 1
@@ -550,7 +549,7 @@ class MomentumBalanceController:
             joint_error=snap[kv["joint_error"]],
             momentum_error=snap[kv["h_error"]],
         )
-        if code == _KERNEL_OK:
+        if code == self._codes.OK:
             tau = snap[kv["tau"]]
             self._last_tau = tau
         else:
@@ -569,10 +568,10 @@ class MomentumBalanceController:
         problem = self.last_problem
         if problem is None:  # pragma: no cover - compute() ran, so there is a problem
             raise RuntimeError("no QP after a compiled tick")
-        if code == _KERNEL_BAD_DATA:
+        if code == self._codes.BAD_DATA:
             problem.check()  # raises InvalidParameter naming the bad data, as in Python
         status.qp_status = FAILED
-        if code == _KERNEL_NOT_FOUND:
+        if code == self._codes.NOT_FOUND:
             self.qp.last_solutions = ()
             try:
                 result = self.qp.solve_soft(problem)

@@ -24,6 +24,8 @@
 
 #include <proxsuite/proxqp/dense/dense.hpp>
 
+#include "../kernels.hpp"
+
 #include <boost/python.hpp>
 #include <eigenpy/eigenpy.hpp>
 
@@ -44,17 +46,8 @@ namespace wbc
   using Eigen::VectorXi;
   using Clock = std::chrono::steady_clock;
 
-  constexpr double kPinvDamping = 1e-10; // PINV_DAMPING of the controller module
-  constexpr double kInfinity = 1e20;     // wbc.qp.problem.INFINITY
   constexpr pinocchio::ReferenceFrame kLWA = pinocchio::LOCAL_WORLD_ALIGNED;
 
-  /// Pinocchio's library (libpinocchio_default) holds most algorithms explicitly instantiated
-  /// for Eigen::Ref<const VectorXd> arguments: passing exactly that type links to them instead
-  /// of instantiating them (for every joint type) in this translation unit.
-  inline Eigen::Ref<const VectorXd> cref(const VectorXd & x)
-  {
-    return Eigen::Ref<const VectorXd>(x);
-  }
 
   enum Law
   {
@@ -63,7 +56,7 @@ namespace wbc
     kDefault = 2
   };
 
-  // Result codes of compute().
+  // Result codes of compute(), exported to Python as _wbc_kernels.Code (the one source).
   enum Code
   {
     kOk = 0,        // hard QP found, torques finite
@@ -93,6 +86,9 @@ namespace wbc
     Eigen::Vector3d target;
     bool has_target = false, has_t = false;
     double t = 0.0, residual = std::numeric_limits<double>::infinity();
+    // Gauss-Newton damping and the residual below which a repeated target is not re-solved:
+    // wbc.tasks.posture_reference.GN_DAMPING / GN_CONVERGED, given by set_numerics().
+    double damping = 0.0, converged_residual = 0.0;
     int iterations = 1, calls = 0;
 
     PostureReference(const Model & m, const VectorXd & q0, const std::vector<int> & ids, int iters)
@@ -148,13 +144,13 @@ namespace wbc
       const Model & m = *model;
       q_prev = q;
       const bool converged = has_target && (com.array() == target.array()).all();
-      const int steps = (converged && residual < 1e-12) ? 0 : iterations;
+      const int steps = (converged && residual < converged_residual) ? 0 : iterations;
       for (int i = 0; i < steps; ++i)
       {
         linearize(com);
         pinocchio::difference(m, q, q_nominal, pull);
         gram.noalias() = jac * jac.transpose();
-        gram.diagonal().array() += 1e-12;
+        gram.diagonal().array() += damping;
         rhs.noalias() = jac * pull;
         rhs += err;
         rhs = -rhs;
@@ -301,17 +297,41 @@ namespace wbc
         reference_ = std::make_unique<PostureReference>(model_, q_desired, frame_ids_, 1);
     }
 
+    /// The numerical constants of the Python implementation, its one source: the damping of
+    /// the dynamically consistent pseudo-inverse (momentum_balance_controller.PINV_DAMPING),
+    /// the QP's "no bound" value (wbc.qp.problem.INFINITY) and the posture reference's
+    /// Gauss-Newton damping and convergence residual (wbc.tasks.posture_reference). Call
+    /// before set_qp().
+    void set_numerics(double pinv_damping, double infinity, double gn_damping, double gn_converged)
+    {
+      if (!(pinv_damping >= 0.0) || !(infinity > 0.0) || !(gn_damping >= 0.0)
+          || !(gn_converged >= 0.0))
+        throw std::invalid_argument("set_numerics: dampings >= 0, infinity > 0");
+      pinv_damping_ = pinv_damping;
+      infinity_ = infinity;
+      if (reference_)
+      {
+        reference_->damping = gn_damping;
+        reference_->converged_residual = gn_converged;
+      }
+      numerics_set_ = true;
+    }
+
     /// Per contact: G_local (r x 6) and its upper bounds (r); the optional torque limits (na
-    /// or empty); the QP settings of ContactWrenchQP / ProxQPSolver.
+    /// or empty); the QP settings of ContactWrenchQP / ProxQPSolver (max_iter caps proxsuite's
+    /// outer loop, max_iter_in its inner loop per outer iteration).
     void set_qp(
       const bp::list & g_local,
       const bp::list & upper,
       const VectorXd & torque_limits,
       double regularization,
       int max_iter,
+      int max_iter_in,
       double eps_abs,
       double tolerance)
     {
+      if (!numerics_set_)
+        throw std::runtime_error("set_numerics() must be called before set_qp()");
       const int count = static_cast<int>(bp::len(g_local));
       g_local_.clear();
       upper_.clear();
@@ -335,11 +355,12 @@ namespace wbc
       n_in_ = rows + (limits_ ? na_ : 0);
       regularization_ = regularization;
       max_iter_ = max_iter;
+      max_iter_in_ = max_iter_in;
       eps_abs_ = eps_abs;
       tolerance_ = tolerance;
       C_.setZero(n_in_, n_);
       cx_.setZero(n_in_);
-      l_.setConstant(n_in_, -kInfinity);
+      l_.setConstant(n_in_, -infinity_);
       u_.setZero(n_in_);
       int offset = 0;
       for (size_t k = 0; k < upper_.size(); ++k)
@@ -356,6 +377,7 @@ namespace wbc
       qp_->settings.eps_abs = eps_abs_;
       qp_->settings.eps_rel = 0.0;
       qp_->settings.max_iter = max_iter_;
+      qp_->settings.max_iter_in = max_iter_in_;
       qp_->settings.verbose = false;
       qp_->settings.compute_timings = false;
       qp_initialized_ = false;
@@ -441,7 +463,7 @@ namespace wbc
       else
         lw_ = lam_;
       gram_.noalias() = lw_ * lam_.transpose();
-      gram_.diagonal().array() += kPinvDamping;
+      gram_.diagonal().array() += pinv_damping_;
       llt_gram_.compute(gram_);
       if (llt_gram_.info() == Eigen::Success)
         lam_pinv_ = llt_gram_.solve(lw_).transpose();
@@ -746,9 +768,11 @@ namespace wbc
     std::unique_ptr<PostureReference> reference_;
     std::vector<MatrixXd> g_local_;
     std::vector<VectorXd> upper_;
-    int n_in_ = 0, max_iter_ = 300;
+    int n_in_ = 0, max_iter_ = 0, max_iter_in_ = 0;
+    bool numerics_set_ = false;
+    double pinv_damping_ = 0.0, infinity_ = 0.0;
     bool limits_ = false, qp_initialized_ = false;
-    double regularization_ = 1e-5, eps_abs_ = 1e-9, tolerance_ = 1e-6;
+    double regularization_ = 0.0, eps_abs_ = 0.0, tolerance_ = 0.0;
     std::unique_ptr<proxsuite::proxqp::dense::QP<double>> qp_;
     std::string status_name_ = "PROXQP_SOLVED";
   };
@@ -758,6 +782,17 @@ namespace wbc
 void wbc_expose_momentum_balance()
 {
   using wbc::MomentumBalanceKernel;
+  // The codes Python reads (wbc.controllers.momentum_balance_controller): defined here only.
+  bp::enum_<wbc::Code>("Code")
+    .value("OK", wbc::kOk)
+    .value("NOT_FOUND", wbc::kNotFound)
+    .value("BAD_DATA", wbc::kBadData)
+    .value("NON_FINITE", wbc::kNonFinite)
+    .value("BAD_STATE", wbc::kBadState);
+  bp::enum_<wbc::Law>("Law")
+    .value("classical", wbc::kClassical)
+    .value("lemma2", wbc::kLemma2)
+    .value("default", wbc::kDefault);
   bp::class_<MomentumBalanceKernel, boost::noncopyable>(
     "MomentumBalanceKernel",
     "The compiled momentum-balancing tick (see wbc/controllers/momentum_balance_kernel.cpp).",
@@ -766,6 +801,7 @@ void wbc_expose_momentum_balance()
     .def("set_momentum_gains", &MomentumBalanceKernel::set_momentum_gains)
     .def("set_posture_gains", &MomentumBalanceKernel::set_posture_gains)
     .def("set_desired", &MomentumBalanceKernel::set_desired)
+    .def("set_numerics", &MomentumBalanceKernel::set_numerics)
     .def("set_qp", &MomentumBalanceKernel::set_qp)
     .def("reset_qp", &MomentumBalanceKernel::reset_qp)
     .def("set_qp_max_iter", &MomentumBalanceKernel::set_qp_max_iter)

@@ -89,7 +89,7 @@ class NoContact:
     def make_kernel(self, module: ModuleType, **common: Any) -> Any:
         """A compiled ``ContactStepKernel`` doing :meth:`step` (see :class:`wbc.Simulator`)."""
         kernel = _new_kernel(module, self.model, "none", n_declared=len(self.wrenches), **common)
-        kernel.finalize(0.0, 0.0, pin.ADMMSolverSettings(), 0.0, 0.0)
+        kernel.finalize(0.0, 0.0, pin.ADMMSolverSettings(), pin.ProximalSettings(), 0.0, 0.0)
         return kernel
 
     def sync_kernel(self, kernel: Any) -> None:
@@ -182,7 +182,7 @@ class RigidContact:
         kernel = _new_kernel(module, self.model, "rigid", n_declared=len(self.wrenches), **common)
         for row, cm in zip(self.active, self.models, strict=True):
             kernel.add_weld(row, int(cm.joint1_id), cm.joint1_placement)
-        kernel.finalize(self.kp, self.kd, pin.ADMMSolverSettings(), 0.0, 0.0)
+        kernel.finalize(self.kp, self.kd, pin.ADMMSolverSettings(), self.prox, 0.0, 0.0)
         self.sync_kernel(kernel)
         return kernel
 
@@ -354,7 +354,14 @@ class FrictionalContact:
             kernel.add_sole(
                 row, self.joints[k], self.local_corners[k], np.array(origin), float(s.friction)
             )
-        kernel.finalize(0.0, 0.0, self.settings, self.regularization, self.penetration_correction)
+        kernel.finalize(
+            0.0,
+            0.0,
+            self.settings,
+            pin.ProximalSettings(),
+            self.regularization,
+            self.penetration_correction,
+        )
         return kernel
 
     def sync_kernel(self, kernel: Any) -> None:

@@ -34,6 +34,8 @@
 #include <pinocchio/constraints.hpp>
 #include <pinocchio/multibody.hpp>
 
+#include "../kernels.hpp"
+
 #include <boost/python.hpp>
 #include <eigenpy/eigenpy.hpp>
 
@@ -45,42 +47,35 @@
 #include <string>
 #include <vector>
 
-namespace wbc_kernels
+namespace wbc
 {
   namespace bp = boost::python;
 
   using pinocchio::Data;
   using pinocchio::Model;
   using pinocchio::SE3;
-  typedef Eigen::VectorXd VectorXd;
-  typedef Eigen::MatrixXd MatrixXd;
-  typedef Eigen::Vector3d Vector3d;
-  typedef Eigen::Matrix3d Matrix3d;
-  typedef Eigen::Ref<Eigen::VectorXd> RefVectorXd;
-  typedef const Eigen::Ref<const Eigen::VectorXd> & ConstRefVectorXd;
+  using VectorXd = Eigen::VectorXd;
+  using MatrixXd = Eigen::MatrixXd;
+  using Vector3d = Eigen::Vector3d;
+  using Matrix3d = Eigen::Matrix3d;
+  using RefVectorXd = Eigen::Ref<Eigen::VectorXd>;
+  using ConstRefVectorXd = const Eigen::Ref<const Eigen::VectorXd> &;
 
-  /// Pinocchio's library (libpinocchio_default) holds its algorithms explicitly instantiated
-  /// for Eigen::Ref<const VectorXd> arguments: passing exactly that type links to them instead
-  /// of instantiating them (every joint type, both conventions) in this translation unit.
-  inline Eigen::Ref<const Eigen::VectorXd> cref(const Eigen::VectorXd & x)
-  {
-    return Eigen::Ref<const Eigen::VectorXd>(x);
-  }
 
-  typedef pinocchio::ConstraintModel ConstraintModel;
-  typedef pinocchio::ConstraintData ConstraintData;
-  typedef std::vector<ConstraintModel> ConstraintModelVector;
-  typedef std::vector<ConstraintData> ConstraintDataVector;
-  typedef pinocchio::PointContactConstraintModel PointContactConstraintModel;
-  typedef pinocchio::RigidConstraintModel RigidConstraintModel;
-  typedef pinocchio::RigidConstraintData RigidConstraintData;
-  typedef std::vector<RigidConstraintModel> RigidConstraintModelVector;
-  typedef std::vector<RigidConstraintData> RigidConstraintDataVector;
-  typedef pinocchio::DelassusOperatorDenseTpl<double, 0> DelassusDense;
-  typedef Eigen::Matrix<double, 6, Eigen::Dynamic> Matrix6x;
-  typedef pinocchio::ADMMConstraintSolverTpl<double, 0> ADMMSolver;
-  typedef pinocchio::ADMMSolverSettingsTpl<double> ADMMSettings;
-  typedef pinocchio::ADMMSolverResultTpl<double, 0> ADMMResult;
+  using ConstraintModel = pinocchio::ConstraintModel;
+  using ConstraintData = pinocchio::ConstraintData;
+  using ConstraintModelVector = std::vector<ConstraintModel>;
+  using ConstraintDataVector = std::vector<ConstraintData>;
+  using PointContactConstraintModel = pinocchio::PointContactConstraintModel;
+  using RigidConstraintModel = pinocchio::RigidConstraintModel;
+  using RigidConstraintData = pinocchio::RigidConstraintData;
+  using RigidConstraintModelVector = std::vector<RigidConstraintModel>;
+  using RigidConstraintDataVector = std::vector<RigidConstraintData>;
+  using DelassusDense = pinocchio::DelassusOperatorDenseTpl<double, 0>;
+  using Matrix6x = Eigen::Matrix<double, 6, Eigen::Dynamic>;
+  using ADMMSolver = pinocchio::ADMMConstraintSolverTpl<double, 0>;
+  using ADMMSettings = pinocchio::ADMMSolverSettingsTpl<double>;
+  using ADMMResult = pinocchio::ADMMSolverResultTpl<double, 0>;
 
   /// One sole of the frictional model: its 4 corners in the parent-joint frame.
   struct Sole
@@ -131,48 +126,47 @@ namespace wbc_kernels
       int substeps,
       double max_velocity,
       int n_declared)
-    : m_model(model)
-    , m_data(model)
-    , m_h(h)
-    , m_substeps(substeps)
-    , m_max_velocity(max_velocity)
-    , m_n_declared(n_declared)
-    , m_finalized(false)
-    , m_iterations(0)
-    , m_converged(true)
-    , m_kp(0.0)
-    , m_kd(0.0)
-    , m_prox(1e-12, 1e-12, 0.0, 1)
-    , m_regularization(1e-10)
-    , m_penetration_correction(0.2)
-    , m_n(0)
+    : model_(model)
+    , data_(model)
+    , h_(h)
+    , substeps_(substeps)
+    , max_velocity_(max_velocity)
+    , n_declared_(n_declared)
+    , finalized_(false)
+    , iterations_(0)
+    , converged_(true)
+    , kp_(0.0)
+    , kd_(0.0)
+    , regularization_(0.0)
+    , penetration_correction_(0.0)
+    , n_(0)
     {
       if (kind == "none")
-        m_kind = NONE;
+        kind_ = NONE;
       else if (kind == "rigid")
-        m_kind = RIGID;
+        kind_ = RIGID;
       else if (kind == "frictional")
-        m_kind = FRICTIONAL;
+        kind_ = FRICTIONAL;
       else
         throw std::invalid_argument("kind must be 'none', 'rigid' or 'frictional', not " + kind);
       if (!(h > 0.0) || substeps < 1 || !(max_velocity > 0.0) || n_declared < 0)
         throw std::invalid_argument("h, substeps and max_velocity must be > 0");
       const Eigen::Index nv = model.nv;
-      m_tau = VectorXd::Zero(nv);
-      m_v_next = VectorXd::Zero(nv);
-      m_q_next = VectorXd::Zero(model.nq);
-      m_q_cur = VectorXd::Zero(model.nq);
-      m_v_cur = VectorXd::Zero(nv);
-      m_tmp = VectorXd::Zero(nv);
-      m_wrench = VectorXd::Zero(6 * n_declared);
-      m_wrench_sum = VectorXd::Zero(6 * n_declared);
+      tau_ = VectorXd::Zero(nv);
+      v_next_ = VectorXd::Zero(nv);
+      q_next_ = VectorXd::Zero(model.nq);
+      q_cur_ = VectorXd::Zero(model.nq);
+      v_cur_ = VectorXd::Zero(nv);
+      tmp_ = VectorXd::Zero(nv);
+      wrench_ = VectorXd::Zero(6 * n_declared);
+      wrench_sum_ = VectorXd::Zero(6 * n_declared);
     }
 
     // ------------------------------------------------------------------ configuration
     void set_actuation(const bp::object & actuated_v)
     {
-      m_actuated_v = to_int_vector(actuated_v);
-      for (int i : m_actuated_v)
+      actuated_v_ = to_int_vector(actuated_v);
+      for (int i : actuated_v_)
         check_v_index(i);
     }
 
@@ -183,22 +177,22 @@ namespace wbc_kernels
       const VectorXd & damping,
       const VectorXd & rest)
     {
-      m_elastic_q = to_int_vector(elastic_q);
-      m_elastic_v = to_int_vector(elastic_v);
-      const std::size_t n = m_elastic_q.size();
+      elastic_q_ = to_int_vector(elastic_q);
+      elastic_v_ = to_int_vector(elastic_v);
+      const std::size_t n = elastic_q_.size();
       if (
-        m_elastic_v.size() != n || static_cast<std::size_t>(stiffness.size()) != n
+        elastic_v_.size() != n || static_cast<std::size_t>(stiffness.size()) != n
         || static_cast<std::size_t>(damping.size()) != n
         || static_cast<std::size_t>(rest.size()) != n)
         throw std::invalid_argument("elastic index and parameter vectors differ in length");
-      for (int i : m_elastic_v)
+      for (int i : elastic_v_)
         check_v_index(i);
-      for (int i : m_elastic_q)
-        if (i < 0 || i >= m_model.nq)
+      for (int i : elastic_q_)
+        if (i < 0 || i >= model_.nq)
           throw std::out_of_range("elastic q index out of range");
-      m_stiffness = stiffness;
-      m_damping = damping;
-      m_rest = rest;
+      stiffness_ = stiffness;
+      damping_ = damping;
+      rest_ = rest;
     }
 
     /// Rigid model: weld the frame (parent joint, placement in it) of declared contact `row`.
@@ -208,18 +202,18 @@ namespace wbc_kernels
       check_row(row);
       check_joint(joint);
       RigidConstraintModel cm(
-        pinocchio::CONTACT_6D, m_model, static_cast<pinocchio::JointIndex>(joint), placement, 0,
+        pinocchio::CONTACT_6D, model_, static_cast<pinocchio::JointIndex>(joint), placement, 0,
         SE3::Identity(), pinocchio::LOCAL_WORLD_ALIGNED);
-      m_welds.push_back(Weld{row});
-      m_rigid_models.push_back(cm);
+      welds_.push_back(Weld{row});
+      rigid_models_.push_back(cm);
     }
 
     /// Rigid model: world placement that weld k is held to.
     void set_weld_target(int k, const SE3 & target)
     {
-      if (k < 0 || k >= static_cast<int>(m_rigid_models.size()))
+      if (k < 0 || k >= static_cast<int>(rigid_models_.size()))
         throw std::out_of_range("weld index out of range");
-      m_rigid_models[static_cast<std::size_t>(k)].joint2_placement = target;
+      rigid_models_[static_cast<std::size_t>(k)].joint2_placement = target;
     }
 
     /// Frictional model: a sole of declared contact `row` with corners (4, 3) in the parent
@@ -240,70 +234,74 @@ namespace wbc_kernels
       sole.corners = corners.transpose();
       sole.levers = sole.corners.colwise() - origin;
       sole.friction = friction;
-      m_soles.push_back(sole);
+      soles_.push_back(sole);
       for (int c = 0; c < 4; ++c)
       {
         SE3 placement(Matrix3d::Identity(), sole.corners.col(c));
         PointContactConstraintModel pc(
-          m_model, 0, SE3::Identity(), static_cast<pinocchio::JointIndex>(joint), placement);
+          model_, 0, SE3::Identity(), static_cast<pinocchio::JointIndex>(joint), placement);
         pc.setFriction(friction);
-        m_models.push_back(ConstraintModel(pc));
+        models_.push_back(ConstraintModel(pc));
       }
     }
 
-    /// Allocate the solver workspaces once all contacts are added.
+    /// Allocate the solver workspaces once all contacts are added. The numerical settings
+    /// come from the Python contact model (its ADMM settings, proximal settings of the rigid
+    /// solve, regularization, penetration correction): one source for both implementations.
     void finalize(
       double kp,
       double kd,
       const ADMMSettings & settings,
+      const pinocchio::ProximalSettingsTpl<double> & prox,
       double regularization,
       double penetration_correction)
     {
-      if (m_finalized)
+      if (finalized_)
         throw std::runtime_error("ContactStepKernel.finalize called twice");
-      m_kp = kp;
-      m_kd = kd;
-      m_regularization = regularization; // kept for the API: ADMM sets G's damping itself
-      m_penetration_correction = penetration_correction;
-      if (m_kind == RIGID)
+      kp_ = kp;
+      kd_ = kd;
+      prox_ = prox;
+      regularization_ = regularization; // kept for the API: ADMM sets G's damping itself
+      penetration_correction_ = penetration_correction;
+      if (kind_ == RIGID)
       {
-        for (RigidConstraintModel & cm : m_rigid_models)
+        for (RigidConstraintModel & cm : rigid_models_)
         {
           cm.m_baumgarte_parameters.Kp = kp;
           cm.m_baumgarte_parameters.Kd = kd;
-          m_rigid_datas.push_back(RigidConstraintData(cm));
+          rigid_datas_.push_back(RigidConstraintData(cm));
         }
-        pinocchio::initConstraintDynamics(m_model, m_data, m_rigid_models, m_rigid_datas);
+        pinocchio::initConstraintDynamics(model_, data_, rigid_models_, rigid_datas_);
       }
-      else if (m_kind == FRICTIONAL)
+      else if (kind_ == FRICTIONAL)
       {
-        for (const ConstraintModel & cm : m_models)
-          m_datas.push_back(cm.createData());
-        m_n = 3 * static_cast<Eigen::Index>(m_models.size());
-        m_world_corners.resize(3, static_cast<Eigen::Index>(m_models.size()));
-        m_world_corners.setZero();
-        m_solver.reset(new ADMMSolver(static_cast<std::size_t>(m_n)));
-        m_settings = settings; // the Python model's ADMMSolverSettings, copied as is
-        m_impulses = VectorXd::Zero(m_n);
-        m_g = VectorXd::Zero(m_n);
-        m_jac = MatrixXd::Zero(m_n, m_model.nv);
-        m_jac_joint = Matrix6x::Zero(6, m_model.nv);
-        m_y = MatrixXd::Zero(m_model.nv, m_n);
-        m_delassus_matrix = MatrixXd::Zero(m_n, m_n);
-        m_delassus.rebuild(m_delassus_matrix);
-        m_result = ADMMResult();
+        for (const ConstraintModel & cm : models_)
+          datas_.push_back(cm.createData());
+        n_ = 3 * static_cast<Eigen::Index>(models_.size());
+        world_corners_.resize(3, static_cast<Eigen::Index>(models_.size()));
+        world_corners_.setZero();
+        solver_.reset(new ADMMSolver(static_cast<std::size_t>(n_)));
+        settings_ = settings; // the Python model's ADMMSolverSettings, copied as is
+        impulses_ = VectorXd::Zero(n_);
+        g_ = VectorXd::Zero(n_);
+        jac_ = MatrixXd::Zero(n_, model_.nv);
+        jac_joint_ = Matrix6x::Zero(6, model_.nv);
+        y_ = MatrixXd::Zero(model_.nv, n_);
+        delassus_matrix_ = MatrixXd::Zero(n_, n_);
+        delassus_.rebuild(delassus_matrix_);
+        result_ = ADMMResult();
       }
-      m_finalized = true;
+      finalized_ = true;
     }
 
     /// Forget the warm start (frictional) and the reported wrenches.
     void reset()
     {
-      m_impulses.setZero();
-      m_result = ADMMResult();
-      m_wrench.setZero();
-      m_iterations = 0;
-      m_converged = true;
+      impulses_.setZero();
+      result_ = ADMMResult();
+      wrench_.setZero();
+      iterations_ = 0;
+      converged_ = true;
     }
 
     // ------------------------------------------------------------------ stepping
@@ -322,57 +320,57 @@ namespace wbc_kernels
       RefVectorXd v_out,
       RefVectorXd wrenches_out)
     {
-      if (!m_finalized)
+      if (!finalized_)
         throw std::runtime_error("ContactStepKernel.finalize was not called");
-      if (q.size() != m_model.nq || v.size() != m_model.nv)
+      if (q.size() != model_.nq || v.size() != model_.nv)
         throw std::invalid_argument("q or v has the wrong size");
-      if (u.size() != static_cast<Eigen::Index>(m_actuated_v.size()))
+      if (u.size() != static_cast<Eigen::Index>(actuated_v_.size()))
         throw std::invalid_argument("u has the wrong size");
-      if (q_out.size() != m_model.nq || v_out.size() != m_model.nv)
+      if (q_out.size() != model_.nq || v_out.size() != model_.nv)
         throw std::invalid_argument("q_out or v_out has the wrong size");
-      if (wrenches_out.size() != m_wrench.size())
+      if (wrenches_out.size() != wrench_.size())
         throw std::invalid_argument("wrenches_out has the wrong size");
 
-      m_q_cur = q;
-      m_v_cur = v;
-      if (m_substeps > 1)
-        m_wrench_sum.setZero();
+      q_cur_ = q;
+      v_cur_ = v;
+      if (substeps_ > 1)
+        wrench_sum_.setZero();
       int iterations = 0;
-      for (int sub = 0; sub < m_substeps; ++sub)
+      for (int sub = 0; sub < substeps_; ++sub)
       {
         // tau[:] = 0; tau[actuated_v] = u; tau[elastic_v] = -k (q - rest) - d v
-        m_tau.setZero();
-        for (std::size_t i = 0; i < m_actuated_v.size(); ++i)
-          m_tau[m_actuated_v[i]] = u[static_cast<Eigen::Index>(i)];
-        for (std::size_t i = 0; i < m_elastic_v.size(); ++i)
+        tau_.setZero();
+        for (std::size_t i = 0; i < actuated_v_.size(); ++i)
+          tau_[actuated_v_[i]] = u[static_cast<Eigen::Index>(i)];
+        for (std::size_t i = 0; i < elastic_v_.size(); ++i)
         {
           const Eigen::Index e = static_cast<Eigen::Index>(i);
-          m_tau[m_elastic_v[i]] = -m_stiffness[e] * (m_q_cur[m_elastic_q[i]] - m_rest[e])
-                                  - m_damping[e] * m_v_cur[m_elastic_v[i]];
+          tau_[elastic_v_[i]] = -stiffness_[e] * (q_cur_[elastic_q_[i]] - rest_[e])
+                                  - damping_[e] * v_cur_[elastic_v_[i]];
         }
-        step(m_q_cur, m_v_cur, m_tau, m_v_next);
-        m_tmp = m_h * m_v_next;
-        pinocchio::integrate(m_model, m_q_cur, m_tmp, m_q_next);
-        iterations += m_iterations;
-        if (!finite_and_bounded(m_q_next, m_v_next))
+        step(q_cur_, v_cur_, tau_, v_next_);
+        tmp_ = h_ * v_next_;
+        pinocchio::integrate(model_, q_cur_, tmp_, q_next_);
+        iterations += iterations_;
+        if (!finite_and_bounded(q_next_, v_next_))
         {
-          q_out = m_q_next;
-          v_out = m_v_next;
-          m_iterations = iterations;
+          q_out = q_next_;
+          v_out = v_next_;
+          iterations_ = iterations;
           return sub;
         }
-        m_q_cur.swap(m_q_next);
-        m_v_cur.swap(m_v_next);
-        if (m_substeps > 1)
-          m_wrench_sum += m_wrench;
+        q_cur_.swap(q_next_);
+        v_cur_.swap(v_next_);
+        if (substeps_ > 1)
+          wrench_sum_ += wrench_;
       }
-      q_out = m_q_cur;
-      v_out = m_v_cur;
-      if (m_substeps > 1)
-        wrenches_out = m_wrench_sum / static_cast<double>(m_substeps);
+      q_out = q_cur_;
+      v_out = v_cur_;
+      if (substeps_ > 1)
+        wrenches_out = wrench_sum_ / static_cast<double>(substeps_);
       else
-        wrenches_out = m_wrench;
-      m_iterations = iterations;
+        wrenches_out = wrench_;
+      iterations_ = iterations;
       return -1;
     }
 
@@ -382,100 +380,100 @@ namespace wbc_kernels
     bp::list timings() const
     {
       bp::list out;
-      for (double t : m_timings)
+      for (double t : timings_)
         out.append(t);
       return out;
     }
     void set_profiling(bool on)
     {
-      m_profiling = on;
-      m_timings.fill(0.0);
+      profiling_ = on;
+      timings_.fill(0.0);
     }
     bool profiling() const
     {
-      return m_profiling;
+      return profiling_;
     }
 
     int iterations() const
     {
-      return m_iterations;
+      return iterations_;
     }
     bool converged() const
     {
-      return m_converged;
+      return converged_;
     }
     VectorXd impulses() const
     {
-      return m_impulses;
+      return impulses_;
     }
     void set_impulses(const VectorXd & impulses)
     {
-      if (impulses.size() != m_impulses.size())
+      if (impulses.size() != impulses_.size())
         throw std::invalid_argument("impulses has the wrong size");
-      m_impulses = impulses;
+      impulses_ = impulses;
     }
     /// ADMM result of the last solve (carries the warm start of rho), a copy.
     ADMMResult result() const
     {
-      return m_result;
+      return result_;
     }
     void set_result(const ADMMResult & result)
     {
-      m_result = result;
+      result_ = result;
     }
     /// Constraint Jacobian J (3 n_corners, nv) of the last frictional step: the corners' linear
     /// velocities in world axes.
     MatrixXd jacobian() const
     {
-      return m_jac;
+      return jac_;
     }
     /// Undamped Delassus matrix G = J M^-1 J^T (3 n_corners, 3 n_corners) of the last step.
     MatrixXd delassus() const
     {
-      return m_delassus_matrix;
+      return delassus_matrix_;
     }
     int nv() const
     {
-      return m_model.nv;
+      return model_.nv;
     }
     int nq() const
     {
-      return m_model.nq;
+      return model_.nq;
     }
     int substeps() const
     {
-      return m_substeps;
+      return substeps_;
     }
     double h() const
     {
-      return m_h;
+      return h_;
     }
     std::string kind() const
     {
-      return m_kind == NONE ? "none" : (m_kind == RIGID ? "rigid" : "frictional");
+      return kind_ == NONE ? "none" : (kind_ == RIGID ? "rigid" : "frictional");
     }
 
   private:
     void check_v_index(int i) const
     {
-      if (i < 0 || i >= m_model.nv)
+      if (i < 0 || i >= model_.nv)
         throw std::out_of_range("velocity index out of range");
     }
     void check_row(int row) const
     {
-      if (row < 0 || row >= m_n_declared)
+      if (row < 0 || row >= n_declared_)
         throw std::out_of_range("contact row out of range");
     }
     void check_joint(int joint) const
     {
-      if (joint < 1 || joint >= m_model.njoints)
+      if (joint < 1 || joint >= model_.njoints)
         throw std::out_of_range("joint index out of range");
     }
     void require_kind(Kind kind, const char * what) const
     {
-      if (m_kind != kind)
+      if (kind_ != kind)
         throw std::runtime_error(std::string(what) + " does not apply to contact kind " + this->kind());
-      if (m_finalized)
+      if (finalized_)
         throw std::runtime_error(std::string(what) + " after finalize");
     }
 
@@ -485,21 +483,21 @@ namespace wbc_kernels
       if (!q.allFinite())
         return false;
       for (Eigen::Index i = 0; i < v.size(); ++i)
-        if (!(std::abs(v[i]) <= m_max_velocity))
+        if (!(std::abs(v[i]) <= max_velocity_))
           return false;
       return true;
     }
 
     void step(const VectorXd & q, const VectorXd & v, const VectorXd & tau, VectorXd & v_next)
     {
-      if (m_kind == NONE)
+      if (kind_ == NONE)
       {
         // NoContact.step: v + h ABA(q, v, tau)
-        pinocchio::aba(m_model, m_data, cref(q), cref(v), cref(tau));
-        v_next = v + m_h * m_data.ddq;
-        m_iterations = 0;
+        pinocchio::aba(model_, data_, cref(q), cref(v), cref(tau));
+        v_next = v + h_ * data_.ddq;
+        iterations_ = 0;
       }
-      else if (m_kind == RIGID)
+      else if (kind_ == RIGID)
         rigid_step(q, v, tau, v_next);
       else
         frictional_step(q, v, tau, v_next);
@@ -509,11 +507,11 @@ namespace wbc_kernels
     {
       // RigidContact.step
       const VectorXd & a = pinocchio::constraintDynamics(
-        m_model, m_data, q, v, tau, m_rigid_models, m_rigid_datas, m_prox);
-      for (std::size_t k = 0; k < m_welds.size(); ++k)
-        m_wrench.segment<6>(6 * m_welds[k].row) = m_rigid_datas[k].contact_force.toVector();
-      v_next = v + m_h * a;
-      m_iterations = 0;
+        model_, data_, q, v, tau, rigid_models_, rigid_datas_, prox_);
+      for (std::size_t k = 0; k < welds_.size(); ++k)
+        wrench_.segment<6>(6 * welds_[k].row) = rigid_datas_[k].contact_force.toVector();
+      v_next = v + h_ * a;
+      iterations_ = 0;
     }
 
     void frictional_step(
@@ -522,24 +520,24 @@ namespace wbc_kernels
       // FrictionalContact.step
       tick();
       // 1. free velocity v_f = v + h M^-1 (tau - nle)
-      pinocchio::crba(m_model, m_data, cref(q), pinocchio::Convention::WORLD);
-      pinocchio::cholesky::decompose(m_model, m_data);
-      pinocchio::nonLinearEffects(m_model, m_data, cref(q), cref(v));
-      m_tmp = tau - m_data.nle;
-      pinocchio::cholesky::solve(m_model, m_data, m_tmp);
-      v_next = v + m_h * m_tmp; // v_free
-      m_iterations = 0;
+      pinocchio::crba(model_, data_, cref(q), pinocchio::Convention::WORLD);
+      pinocchio::cholesky::decompose(model_, data_);
+      pinocchio::nonLinearEffects(model_, data_, cref(q), cref(v));
+      tmp_ = tau - data_.nle;
+      pinocchio::cholesky::solve(model_, data_, tmp_);
+      v_next = v + h_ * tmp_; // v_free
+      iterations_ = 0;
       tock(0);
-      if (m_n == 0)
+      if (n_ == 0)
         return;
       // 2. corners' current world positions (the Python model puts its anchors there; here only
       //    the gap term needs them: the anchors, joint 1 = universe, add nothing to J)
       Eigen::Index c = 0;
-      for (const Sole & sole : m_soles)
+      for (const Sole & sole : soles_)
       {
-        const SE3 & oMi = m_data.oMi[static_cast<std::size_t>(sole.joint)];
+        const SE3 & oMi = data_.oMi[static_cast<std::size_t>(sole.joint)];
         for (int k = 0; k < 4; ++k, ++c)
-          m_world_corners.col(c).noalias() =
+          world_corners_.col(c).noalias() =
             oMi.rotation() * sole.corners.col(k) + oMi.translation();
       }
       tock(1);
@@ -547,137 +545,137 @@ namespace wbc_kernels
       //    (data.J, filled by crba with Convention::WORLD): J_p = J_lin - [p]x J_ang (p world).
       //    Same rows as getConstraintsJacobian of the point contacts. g = J v_f + gap term.
       c = 0;
-      for (const Sole & sole : m_soles)
+      for (const Sole & sole : soles_)
       {
-        m_jac_joint.setZero();
+        jac_joint_.setZero();
         pinocchio::getJointJacobian(
-          m_model, m_data, static_cast<pinocchio::JointIndex>(sole.joint), pinocchio::WORLD,
-          m_jac_joint);
+          model_, data_, static_cast<pinocchio::JointIndex>(sole.joint), pinocchio::WORLD,
+          jac_joint_);
         for (int k = 0; k < 4; ++k, ++c)
         {
-          const Vector3d p = m_world_corners.col(c);
-          auto rows = m_jac.middleRows<3>(3 * c);
-          rows = m_jac_joint.topRows<3>();
+          const Vector3d p = world_corners_.col(c);
+          auto rows = jac_.middleRows<3>(3 * c);
+          rows = jac_joint_.topRows<3>();
           // rows -= p x J_ang, column by column: (p x w) = [p]x w
-          rows.row(0) -= p[1] * m_jac_joint.row(5) - p[2] * m_jac_joint.row(4);
-          rows.row(1) -= p[2] * m_jac_joint.row(3) - p[0] * m_jac_joint.row(5);
-          rows.row(2) -= p[0] * m_jac_joint.row(4) - p[1] * m_jac_joint.row(3);
+          rows.row(0) -= p[1] * jac_joint_.row(5) - p[2] * jac_joint_.row(4);
+          rows.row(1) -= p[2] * jac_joint_.row(3) - p[0] * jac_joint_.row(5);
+          rows.row(2) -= p[0] * jac_joint_.row(4) - p[1] * jac_joint_.row(3);
         }
       }
-      m_g.noalias() = m_jac * v_next;
-      for (Eigen::Index k = 0; k < m_world_corners.cols(); ++k)
+      g_.noalias() = jac_ * v_next;
+      for (Eigen::Index k = 0; k < world_corners_.cols(); ++k)
       {
-        const double gap = m_world_corners(2, k);
-        m_g[3 * k + 2] += (gap > 0.0 ? gap : m_penetration_correction * gap) / m_h;
+        const double gap = world_corners_(2, k);
+        g_[3 * k + 2] += (gap > 0.0 ? gap : penetration_correction_ * gap) / h_;
       }
       tock(2);
       // 4. dense Delassus G = J M^-1 J^T = (U^-1 J^T)^T D^-1 (U^-1 J^T) from the M = U D U^T
       //    factorization of step 1 (the Python model gets the same G, to round-off, from
       //    ConstraintCholeskyDecomposition; ADMM sets the damping itself before any use)
-      m_y = m_jac.transpose();
-      pinocchio::cholesky::Uiv(m_model, m_data, m_y);
-      m_y.array().colwise() *= m_data.Dinv.array().sqrt();
-      m_delassus_matrix.setZero();
-      m_delassus_matrix.selfadjointView<Eigen::Lower>().rankUpdate(m_y.transpose());
-      for (Eigen::Index j = 1; j < m_n; ++j)
+      y_ = jac_.transpose();
+      pinocchio::cholesky::Uiv(model_, data_, y_);
+      y_.array().colwise() *= data_.Dinv.array().sqrt();
+      delassus_matrix_.setZero();
+      delassus_matrix_.selfadjointView<Eigen::Lower>().rankUpdate(y_.transpose());
+      for (Eigen::Index j = 1; j < n_; ++j)
         for (Eigen::Index i = 0; i < j; ++i)
-          m_delassus_matrix(i, j) = m_delassus_matrix(j, i);
-      m_delassus.rebuild(m_delassus_matrix);
+          delassus_matrix_(i, j) = delassus_matrix_(j, i);
+      delassus_.rebuild(delassus_matrix_);
       tock(3);
       // 5. ADMM NCP, warm-started from the previous impulses
-      m_result.setConstraintImpulseGuess(m_impulses);
-      m_converged = m_solver->solve(m_delassus, m_g, m_models, m_datas, m_settings, m_result);
-      m_iterations = static_cast<int>(m_result.iterations);
-      m_result.retrieveConstraintImpulses(m_impulses);
+      result_.setConstraintImpulseGuess(impulses_);
+      converged_ = solver_->solve(delassus_, g_, models_, datas_, settings_, result_);
+      iterations_ = static_cast<int>(result_.iterations);
+      result_.retrieveConstraintImpulses(impulses_);
       tock(4);
       // wrenches: sum of corner forces and their moments about the sole origin, world axes
       c = 0;
-      for (const Sole & sole : m_soles)
+      for (const Sole & sole : soles_)
       {
-        const Matrix3d & rot = m_data.oMi[static_cast<std::size_t>(sole.joint)].rotation();
+        const Matrix3d & rot = data_.oMi[static_cast<std::size_t>(sole.joint)].rotation();
         Vector3d force = Vector3d::Zero();
         Vector3d torque_local = Vector3d::Zero();
         for (int k = 0; k < 4; ++k, ++c)
         {
-          const Vector3d f = m_impulses.segment<3>(3 * c) / m_h;
+          const Vector3d f = impulses_.segment<3>(3 * c) / h_;
           force += f;
           torque_local += sole.levers.col(k).cross(rot.transpose() * f);
         }
-        m_wrench.segment<3>(6 * sole.row) = force;
-        m_wrench.segment<3>(6 * sole.row + 3) = rot * torque_local;
+        wrench_.segment<3>(6 * sole.row) = force;
+        wrench_.segment<3>(6 * sole.row + 3) = rot * torque_local;
       }
       // 6. v+ = v_f + M^-1 J^T lambda
-      m_tmp.noalias() = m_jac.transpose() * m_impulses;
-      pinocchio::cholesky::solve(m_model, m_data, m_tmp);
-      v_next += m_tmp;
+      tmp_.noalias() = jac_.transpose() * impulses_;
+      pinocchio::cholesky::solve(model_, data_, tmp_);
+      v_next += tmp_;
       tock(5);
     }
 
-    const Model & m_model;
-    Data m_data;
-    Kind m_kind;
-    double m_h;
-    int m_substeps;
-    double m_max_velocity;
-    int m_n_declared;
-    bool m_finalized;
-    int m_iterations;
-    bool m_converged;
+    const Model & model_;
+    Data data_;
+    Kind kind_;
+    double h_;
+    int substeps_;
+    double max_velocity_;
+    int n_declared_;
+    bool finalized_;
+    int iterations_;
+    bool converged_;
 
-    bool m_profiling = false;
-    std::array<double, 6> m_timings{};
-    std::chrono::steady_clock::time_point m_tick;
+    bool profiling_ = false;
+    std::array<double, 6> timings_{};
+    std::chrono::steady_clock::time_point tick_;
     void tick()
     {
-      if (m_profiling)
-        m_tick = std::chrono::steady_clock::now();
+      if (profiling_)
+        tick_ = std::chrono::steady_clock::now();
     }
     void tock(int phase)
     {
-      if (m_profiling)
+      if (profiling_)
       {
         const auto now = std::chrono::steady_clock::now();
-        m_timings[static_cast<std::size_t>(phase)] +=
-          std::chrono::duration<double, std::micro>(now - m_tick).count();
-        m_tick = now;
+        timings_[static_cast<std::size_t>(phase)] +=
+          std::chrono::duration<double, std::micro>(now - tick_).count();
+        tick_ = now;
       }
     }
 
-    std::vector<int> m_actuated_v, m_elastic_q, m_elastic_v;
-    VectorXd m_stiffness, m_damping, m_rest;
-    VectorXd m_tau, m_v_next, m_q_next, m_q_cur, m_v_cur, m_tmp, m_wrench, m_wrench_sum;
+    std::vector<int> actuated_v_, elastic_q_, elastic_v_;
+    VectorXd stiffness_, damping_, rest_;
+    VectorXd tau_, v_next_, q_next_, q_cur_, v_cur_, tmp_, wrench_, wrench_sum_;
 
     // rigid
-    double m_kp, m_kd;
-    pinocchio::ProximalSettingsTpl<double> m_prox;
-    std::vector<Weld> m_welds;
-    RigidConstraintModelVector m_rigid_models;
-    RigidConstraintDataVector m_rigid_datas;
+    double kp_, kd_;
+    pinocchio::ProximalSettingsTpl<double> prox_;
+    std::vector<Weld> welds_;
+    RigidConstraintModelVector rigid_models_;
+    RigidConstraintDataVector rigid_datas_;
 
     // frictional
-    double m_regularization, m_penetration_correction;
-    std::vector<Sole> m_soles;
-    ConstraintModelVector m_models;
-    ConstraintDataVector m_datas;
-    Eigen::Index m_n;
-    Eigen::Matrix<double, 3, Eigen::Dynamic> m_world_corners;
-    std::unique_ptr<ADMMSolver> m_solver;
-    ADMMSettings m_settings;
-    ADMMResult m_result;
-    VectorXd m_impulses, m_g;
-    MatrixXd m_jac;       // (n, nv) constraint Jacobian
-    Matrix6x m_jac_joint; // (6, nv) WORLD Jacobian of one foot joint
-    MatrixXd m_y;         // (nv, n) D^-1/2 U^-1 J^T
-    MatrixXd m_delassus_matrix;
-    DelassusDense m_delassus;
+    double regularization_, penetration_correction_;
+    std::vector<Sole> soles_;
+    ConstraintModelVector models_;
+    ConstraintDataVector datas_;
+    Eigen::Index n_;
+    Eigen::Matrix<double, 3, Eigen::Dynamic> world_corners_;
+    std::unique_ptr<ADMMSolver> solver_;
+    ADMMSettings settings_;
+    ADMMResult result_;
+    VectorXd impulses_, g_;
+    MatrixXd jac_;       // (n, nv) constraint Jacobian
+    Matrix6x jac_joint_; // (6, nv) WORLD Jacobian of one foot joint
+    MatrixXd y_;         // (nv, n) D^-1/2 U^-1 J^T
+    MatrixXd delassus_matrix_;
+    DelassusDense delassus_;
   };
 
-} // namespace wbc_kernels
+} // namespace wbc
 
 void wbc_expose_contact_step()
 {
   namespace bp = boost::python;
-  using wbc_kernels::ContactStepKernel;
+  using wbc::ContactStepKernel;
   bp::class_<ContactStepKernel, boost::noncopyable>(
     "ContactStepKernel",
     "One control period of wbc.Simulator (substeps, torques, contact step, integration).",
@@ -696,7 +694,7 @@ void wbc_expose_contact_step()
     .def(
       "finalize", &ContactStepKernel::finalize,
       bp::args(
-        "self", "kp", "kd", "settings", "regularization",
+        "self", "kp", "kd", "settings", "prox", "regularization",
         "penetration_correction"))
     .def("reset", &ContactStepKernel::reset, bp::arg("self"))
     .def(

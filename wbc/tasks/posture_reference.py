@@ -11,6 +11,11 @@ from ..exceptions import InvalidParameter
 from ..model.inverse_kinematics import ComPositionTask, FramePlacementTask, GaussNewtonIK
 from ..model.robot import Robot
 
+GN_DAMPING = 1e-12
+"""Damping λ of the Gauss–Newton step's J Jᵀ + λ I (the compiled tick gets it from here)."""
+GN_CONVERGED = 1e-12
+"""Largest step [rad] after which a repeated CoM target is taken as solved (no new step)."""
+
 
 class ComConsistentPosture:
     """q^d(t): the configuration nearest the nominal posture whose CoM is x_com^d(t).
@@ -57,7 +62,11 @@ class ComConsistentPosture:
         pairs = zip(self.contacts, self.feet, strict=True)
         tasks = [FramePlacementTask(c.frame_id, foot) for c, foot in pairs]
         self.solver = GaussNewtonIK(
-            self.model, [*tasks, self._com_task], self.q_nominal, robot.elastic_v, damping=1e-12
+            self.model,
+            [*tasks, self._com_task],
+            self.q_nominal,
+            robot.elastic_v,
+            damping=GN_DAMPING,
         )
         self._t: float | None = None
         self._target: np.ndarray | None = None
@@ -83,7 +92,7 @@ class ComConsistentPosture:
             and bool((target == self._target).all())
         )
         self._com_task.set_target(target)
-        for _ in range(0 if converged and self._residual < 1e-12 else self.iterations):
+        for _ in range(0 if converged and self._residual < GN_CONVERGED else self.iterations):
             # Pull toward the nominal posture in the null space of the tasks, so that q^d is a
             # function of the CoM target (no drift of the reference over repeated motions).
             dq = self.solver.step(self.q)
