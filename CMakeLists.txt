@@ -64,10 +64,52 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-Python_add_library(_wbc_kernels MODULE WITH_SOABI
+set(WBC_KERNEL_SOURCES
   wbc/kernels.cpp
   wbc/controllers/momentum_balance_kernel.cpp
   wbc/simulation/contact_step_kernel.cpp)
+
+# Reuse a module built from the same sources against the same libraries. pip builds in a new
+# isolated environment each time, so the include paths (and with them every compile command)
+# change between two `pip install .` of the same checkout, and CMake alone would rebuild
+# everything; the build directory (build/{wheel_tag}, pyproject.toml) keeps the module of each
+# key instead. The key hashes everything the compiled code depends on: this file, the C++
+# sources and headers of wbc, the version headers of Pinocchio, eigenpy, proxsuite, Eigen,
+# Boost and numpy, the compiler, its flags and Python's ABI. Set WBC_REBUILD_KERNELS=1 (or
+# delete build/) to compile anyway.
+file(GLOB_RECURSE WBC_KERNEL_HEADERS "${CMAKE_SOURCE_DIR}/wbc/*.hpp")
+set(key_files "${CMAKE_SOURCE_DIR}/CMakeLists.txt" ${WBC_KERNEL_HEADERS})
+foreach(src ${WBC_KERNEL_SOURCES})
+  list(APPEND key_files "${CMAKE_SOURCE_DIR}/${src}")
+endforeach()
+foreach(header pinocchio/config.hpp eigenpy/config.hpp proxsuite/config.hpp boost/version.hpp)
+  list(APPEND key_files "${CMEEL_PREFIX}/include/${header}")
+endforeach()
+list(APPEND key_files "${EIGEN_INCLUDE}/Eigen/src/Core/util/Macros.h"
+  "${NUMPY_INCLUDE}/numpy/_numpyconfig.h")
+set(key_text "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION} ${CMAKE_CXX_FLAGS} \
+${CMAKE_BUILD_TYPE} ${Python_SOABI}")
+foreach(f ${key_files})
+  if(EXISTS "${f}")
+    file(SHA256 "${f}" h)
+  else()
+    set(h "missing")
+  endif()
+  string(APPEND key_text " ${h}")
+endforeach()
+string(SHA256 WBC_KERNEL_KEY "${key_text}")
+string(SUBSTRING "${WBC_KERNEL_KEY}" 0 16 WBC_KERNEL_KEY)
+set(WBC_KERNEL_CACHE "${CMAKE_BINARY_DIR}/kernel-cache/${WBC_KERNEL_KEY}")
+set(WBC_KERNEL_FILE "_wbc_kernels.${Python_SOABI}${CMAKE_SHARED_MODULE_SUFFIX}")
+if(EXISTS "${WBC_KERNEL_CACHE}/${WBC_KERNEL_FILE}" AND NOT "$ENV{WBC_REBUILD_KERNELS}" STREQUAL "1")
+  message(STATUS "wbc kernels: reusing ${WBC_KERNEL_CACHE}/${WBC_KERNEL_FILE} (same sources and libraries)")
+  install(FILES "${WBC_KERNEL_CACHE}/${WBC_KERNEL_FILE}" DESTINATION .)
+  install(FILES stubs/_wbc_kernels.pyi DESTINATION .)
+  return()
+endif()
+message(STATUS "wbc kernels: compiling (key ${WBC_KERNEL_KEY})")
+
+Python_add_library(_wbc_kernels MODULE WITH_SOABI ${WBC_KERNEL_SOURCES})
 target_compile_features(_wbc_kernels PRIVATE cxx_std_17)
 # The definitions Pinocchio's own CMake target carries (lib/cmake/pinocchio). No -march: Eigen's
 # alignment must match the wheels' binaries.
@@ -80,7 +122,14 @@ target_include_directories(_wbc_kernels SYSTEM PRIVATE
   "${CMEEL_PREFIX}/include" "${EIGEN_INCLUDE}" "${NUMPY_INCLUDE}")
 target_link_libraries(_wbc_kernels PRIVATE ${WBC_KERNEL_LIBS})
 # Installed at the top of site-packages, beside cmeel.prefix (importing pinocchio first also
-# loads these libraries, so the module resolves them either way).
-set_target_properties(_wbc_kernels PROPERTIES INSTALL_RPATH "$ORIGIN/cmeel.prefix/lib")
+# loads these libraries, so the module resolves them either way). Built with that RPATH, so
+# that the copy kept in the cache is the installed file.
+set_target_properties(_wbc_kernels PROPERTIES
+  INSTALL_RPATH "$ORIGIN/cmeel.prefix/lib" BUILD_WITH_INSTALL_RPATH ON)
+add_custom_command(TARGET _wbc_kernels POST_BUILD
+  COMMAND "${CMAKE_COMMAND}" -E make_directory "${WBC_KERNEL_CACHE}"
+  COMMAND "${CMAKE_COMMAND}" -E copy "$<TARGET_FILE:_wbc_kernels>" "${WBC_KERNEL_CACHE}/${WBC_KERNEL_FILE}")
 
 install(TARGETS _wbc_kernels LIBRARY DESTINATION .)
+# Its type stubs, beside it (PEP 561: a stub file next to the module).
+install(FILES stubs/_wbc_kernels.pyi DESTINATION .)
