@@ -19,7 +19,7 @@ any stiffness (h² λ_max((M + h²K)⁻¹ K) < 1 < 4), with a frequency error
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, overload
 
 import numpy as np
@@ -43,6 +43,9 @@ from .contact_models import (
 )
 from .disturbances import Push, make_push, push_generalized_force
 from .sensors import SENSOR_PATTERNS, SensorSet, actuator_paths
+
+#: Physics engines: "wbc" (the embedded one, default) or "mujoco" (extra ``wbc[mujoco]``).
+ENGINES = ("wbc", "mujoco")
 
 
 class Simulator:
@@ -68,11 +71,20 @@ class Simulator:
             ``_wbc_kernels`` extension (same physics and order of operations, results equal
             to round-off and ADMM tolerance); "auto" (default) uses the kernel when it is
             importable. Periods during which a push is active always run in Python.
-            :attr:`backend` says which one is in use.
+            :attr:`backend` says which one is in use. Ignored with ``engine="mujoco"``.
+        engine: "wbc" (default): the embedded physics above; "mujoco": MuJoCo steps each
+            control period (:mod:`wbc.simulation.mujoco_engine`: the model built from the
+            robot's URDF by MuJoCo's importer, its soft contacts for "frictional", "none"
+            for free motion; "rigid" is not offered). Sensors, actuators, clipping and
+            pushes behave the same; the state stays in Pinocchio's conventions.
+        engine_options: Options of the engine: for "mujoco" a
+            :class:`~wbc.simulation.mujoco_engine.MujocoOptions` or a dict of its fields
+            (contact solref/solimp, friction, cone, integrator, solver); None: defaults.
 
     Raises:
         InvalidParameter: dt, substeps or max_velocity not positive, gravity not (3,) finite.
-        ChoiceError: Unknown contact model or backend.
+        ChoiceError: Unknown contact model, backend or engine.
+        MissingDependency: engine="mujoco" without ``mujoco`` installed.
         ConfigError: backend="kernel" but the compiled kernels are not available.
         ContactNotFound: An unknown contact name.
         InvalidState: q0 or v0 of the wrong size or non-finite.
@@ -95,6 +107,8 @@ class Simulator:
         max_velocity: float = 1e3,
         clip_torques: bool = True,
         backend: str = "auto",
+        engine: str = "wbc",
+        engine_options: Mapping[str, Any] | Any = None,
     ) -> None:
         self.robot = robot
         self.dt = require_positive("dt", dt)
@@ -109,7 +123,10 @@ class Simulator:
             raise ChoiceError("contact_model", str(contact_model), CONTACT_MODELS)
         if not isinstance(backend, str) or backend not in kernels.BACKENDS:
             raise ChoiceError("backend", str(backend), kernels.BACKENDS)
+        if not isinstance(engine, str) or engine not in ENGINES:
+            raise ChoiceError("engine", str(engine), ENGINES)
         self.contact_model = contact_model
+        self.engine = engine
 
         declared = list(robot.contacts.values())
         self.contact_names: tuple[str, ...] = tuple(c.name for c in declared)
@@ -134,7 +151,7 @@ class Simulator:
         self.gravity = np.array(model.gravity.linear)
 
         self._contact: NoContact | RigidContact | FrictionalContact
-        if contact_model == "none":
+        if contact_model == "none" or engine != "wbc":  # MuJoCo computes its own contacts
             self._contact = NoContact(model, len(declared))
         elif contact_model == "rigid":
             self._contact = RigidContact(model, declared, active, self.h)
@@ -155,9 +172,28 @@ class Simulator:
         self.pushes: list[Push] = []
         self.sensors = SensorSet(self)
         self._tau = np.zeros(model.nv)
-        self._kernel = self._make_kernel(backend)
-        #: "kernel" or "python": which implementation steps the physics.
-        self.backend = "python" if self._kernel is None else "kernel"
+        self._engine: Any = None
+        if engine == "mujoco":
+            from .mujoco_engine import MujocoEngine  # imports mujoco (optional) only here
+
+            self._engine = MujocoEngine(
+                robot,
+                h=self.h,
+                substeps=self.substeps,
+                contact_model=contact_model,
+                contact_names=self.contact_names,
+                active_contacts=self.active_contacts,
+                gravity=self.gravity,
+                torque_limits=self.torque_limits,
+                options=engine_options,
+            )
+        elif engine_options is not None:
+            raise InvalidParameter("engine_options", engine_options, "only for engine='mujoco'")
+        self._kernel: Any = None if self._engine is not None else self._make_kernel(backend)
+        #: "kernel", "python" or "mujoco": which implementation steps the physics.
+        self.backend = (
+            engine if engine != "wbc" else "python" if self._kernel is None else "kernel"
+        )
         self._q_out = np.zeros(model.nq)
         self._v_out = np.zeros(model.nv)
         self._wrench_flat = self._contact.wrenches.reshape(-1)
@@ -213,6 +249,8 @@ class Simulator:
         self.iterations = 0
         self._contact.reset(q)
         self._wrenches = self._contact.wrenches
+        if self._engine is not None:
+            self._engine.reset()
         if self._kernel is not None:
             self._kernel.reset()
             self._contact.sync_kernel(self._kernel)
@@ -406,6 +444,14 @@ class Simulator:
         self.actuate(u)
 
     def _advance(self, u: np.ndarray) -> None:
+        if self._engine is not None:
+            q, v, self._wrenches, self.iterations = self._engine.advance(
+                self._q, self._v, u, self.pushes, self.time
+            )
+            self._check(q, v, self.dt)
+            self._q, self._v = q, v
+            self._steps += 1
+            return
         if self._kernel is not None:
             if not self.pushes or not self._push_active():
                 self._advance_kernel(u)
@@ -509,5 +555,6 @@ class Simulator:
         return (
             f"Simulator(robot={self.robot.name!r}, dt={self.dt:g}, substeps={self.substeps}, "
             f"contact_model={self.contact_model!r}, contacts={list(self.active_contacts)}, "
-            f"t={self.time:.4f})"
+            + (f"engine={self.engine!r}, " if self.engine != "wbc" else "")
+            + f"t={self.time:.4f})"
         )
