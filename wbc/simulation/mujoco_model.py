@@ -44,10 +44,11 @@ What differs by design
 * the embedded simulator integrates the elastic joints implicitly (h·d + h²·k added to the
   armature on their velocity indices); MuJoCo's ``implicitfast``/``Euler`` integrators treat
   joint damping implicitly and stiffness explicitly, with no added armature;
-* MuJoCo refuses moving bodies with a zero rotational inertia: inertia entries below
+* MuJoCo refuses moving bodies with a zero mass or rotational inertia: inertia entries below
   1e-15 kg·m² (round-off in the URDFs, e.g. 1.4e-20) are zeroed, and MuJoCo's
-  ``boundinertia`` lifts principal inertias to 2e-15 kg·m² (iCub's right leg has point-mass
-  links): a change of the mass matrix of order 1e-14, below what the mapping test resolves.
+  ``boundinertia`` and ``boundmass`` lift principal inertias to 2e-15 kg·m² (iCub's right
+  leg has point-mass links) and masses to 2e-15 kg (the massless rotors of series-elastic
+  joints): a change of the mass matrix of order 1e-14, below what the mapping test resolves.
 
 The mapping test (``tests/simulation/test_mujoco_mapping.py``) compares, at random states of
 iCub and Talos, the mass matrix, bias forces, CoM, feet placements and forward dynamics of the
@@ -83,6 +84,8 @@ CONES = ("pyramidal", "elliptic")
 INERTIA_ROUNDOFF = 1e-15
 #: MuJoCo's ``boundinertia`` [kg·m²]: the least principal inertia of a body (> mjMINVAL).
 INERTIA_FLOOR = 2e-15
+#: MuJoCo's ``boundmass`` [kg]: the least mass of a body (massless rotors, sole links).
+MASS_FLOOR = 2e-15
 #: Half-thickness of the sole boxes [m] (only their bottom face touches the ground).
 SOLE_HALF_THICKNESS = 0.005
 
@@ -197,7 +200,8 @@ def mujoco_urdf(robot: Robot) -> str:
     (turned into joint springs on the spec instead). Inertia entries below
     :data:`INERTIA_ROUNDOFF` are zeroed. Added: a ``<mujoco><compiler>`` element keeping
     every link as a body (``fusestatic="false"``, so that each link's frame is a MuJoCo body),
-    the inertias as written (``balanceinertia="false"``), and the :data:`INERTIA_FLOOR`.
+    the inertias as written (``balanceinertia="false"``), :data:`INERTIA_FLOOR` and
+    :data:`MASS_FLOOR`.
     """
     try:
         root = ET.fromstring(robot.urdf)
@@ -222,7 +226,7 @@ def mujoco_urdf(robot: Robot) -> str:
         fusestatic="false",
         balanceinertia="false",
         discardvisual="false",
-        boundmass="0",
+        boundmass=repr(MASS_FLOOR),
         boundinertia=repr(INERTIA_FLOOR),
         autolimits="true",
     )
@@ -283,6 +287,7 @@ def build_model(
         joint.frictionloss = 0.0
         joint.armature = 0.0
         joint.limited = on if options.joint_limits and e is None else off
+        joint.actfrclimited = off  # the importer's effort limit: the motors' ctrlrange instead
     for name, limit in zip(robot.actuated_joints, torque_limits, strict=True):
         motor = spec.add_actuator(name=f"wbc_motor_{name}", target=name)
         motor.trntype = mj.mjtTrn.mjTRN_JOINT
