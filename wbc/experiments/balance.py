@@ -34,7 +34,7 @@ from ..simulation.run import progress_bar
 from ..simulation.simulator import Simulator
 
 CONTACT_SETS = ("two-feet", "left-foot")
-SIMULATORS = ("rigid", "frictional")
+SIMULATORS = ("rigid", "frictional", "mujoco")
 ELASTIC_LAWS = ("rigid-equivalent", "passive")
 
 
@@ -51,8 +51,10 @@ class BalanceSpec:
         frequency: CoM sinusoid frequency [Hz].
         axis: Sinusoid axis, ``"x"``, ``"y"`` or ``"z"``.
         duration: Simulated time [s].
-        sim: ``"rigid"`` (feet welded, torques not clipped: the paper's setting) or
-            ``"frictional"`` (unilateral Coulomb contacts, torques clipped to the URDF).
+        sim: ``"rigid"`` (feet welded, torques not clipped: the paper's setting),
+            ``"frictional"`` (unilateral Coulomb contacts, torques clipped to the URDF) or
+            ``"mujoco"`` (MuJoCo's soft frictional contacts, torques clipped; extra
+            ``wbc[mujoco]``).
         dt: Control and simulation period [s].
         seed: Seed of the initial perturbation (None: start exactly at the equilibrium).
         elastic_ankles: Stiffness of series-elastic joints after both ankle pitch joints
@@ -332,7 +334,8 @@ def run_balance(
     sim = Simulator(
         robot,
         dt=spec.dt,
-        contact_model=spec.sim,
+        contact_model="frictional" if spec.sim == "mujoco" else spec.sim,
+        engine="mujoco" if spec.sim == "mujoco" else "wbc",
         q0=controller.q_desired,
         contacts=contacts,
         clip_torques=not welded,

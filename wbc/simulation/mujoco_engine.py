@@ -81,12 +81,15 @@ class MujocoEngine:
         self._probe = mj.MjData(self.model)
         self.state_map = StateMap(robot, mj, self.model)
         self._anchors: dict[int, tuple[int, pin.SE3]] = {}
-        self._sole_geoms = {
-            int(mj.mj_name2id(self.model, mj.mjtObj.mjOBJ_GEOM, f"wbc_sole_{name}")): k
-            for k, name in enumerate(self.contact_names)
-        }
-        self._soles = [self.anchor(robot.contact(name).frame_id) for name in self.contact_names]
-        self._force = np.zeros(6)
+        self._sole_of_geom = np.full(self.model.ngeom, -1)  # contact row of each sole geom
+        for k, name in enumerate(self.contact_names):
+            self._sole_of_geom[
+                mj.mj_name2id(self.model, mj.mjtObj.mjOBJ_GEOM, f"wbc_sole_{name}")
+            ] = k
+        soles = [self.anchor(robot.contact(name).frame_id) for name in self.contact_names]
+        self._sole_bodies = np.array([body for body, _ in soles], dtype=int)
+        self._sole_offsets = np.array([p.translation for _, p in soles]).reshape(-1, 3)
+        self._forces = np.zeros((64, 6))  # contact forces of a step, in each contact frame
         self._pushing = False
 
     def anchor(self, frame_id: int) -> tuple[int, pin.SE3]:
@@ -147,31 +150,36 @@ class MujocoEngine:
             body, placement = self.anchor(push.frame_id)
             point = data.xpos[body] + data.xmat[body].reshape(3, 3) @ placement.translation
             data.xfrc_applied[body, :3] += push.force
-            data.xfrc_applied[body, 3:] += push.torque + np.cross(
-                point - data.xipos[body], push.force
-            )
+            arm = (point - data.xipos[body])[None, :]
+            data.xfrc_applied[body, 3:] += push.torque + _cross(arm, push.force[None, :])[0]
 
     def _add_wrenches(self, out: np.ndarray) -> None:
         """Add each sole's contact wrench of the last step (world axes, at the sole origin)."""
         mj, model, data = self._mj, self.model, self.data
-        for i in range(data.ncon):
-            contact = data.contact[i]
-            g1, g2 = int(contact.geom[0]), int(contact.geom[1])
-            if g2 in self._sole_geoms:  # MuJoCo's force acts on geom2, from geom1
-                k, sign = self._sole_geoms[g2], 1.0
-            elif g1 in self._sole_geoms:
-                k, sign = self._sole_geoms[g1], -1.0
-            else:
-                continue
-            mj.mj_contactForce(model, data, i, self._force)
-            frame = contact.frame.reshape(3, 3)  # rows: normal, tangents (world axes)
-            force = sign * (frame.T @ self._force[:3])
-            body, placement = self._soles[k]
-            origin = data.xpos[body] + data.xmat[body].reshape(3, 3) @ placement.translation
-            out[k, :3] += force
-            out[k, 3:] += sign * (frame.T @ self._force[3:]) + np.cross(
-                contact.pos - origin, force
-            )
+        n = data.ncon
+        if n == 0:
+            return
+        contacts = data.contact
+        geoms = contacts.geom
+        sole2, sole1 = self._sole_of_geom[geoms[:, 1]], self._sole_of_geom[geoms[:, 0]]
+        # MuJoCo's contact force acts on geom2, from geom1
+        sole = np.where(sole2 >= 0, sole2, sole1)
+        sign = np.where(sole2 >= 0, 1.0, -1.0)
+        if n > len(self._forces):
+            self._forces = np.zeros((2 * n, 6))
+        local = self._forces[:n]
+        for i in range(n):
+            mj.mj_contactForce(model, data, i, local[i])
+        frames = contacts.frame.reshape(n, 3, 3)  # rows: normal, tangents (world axes)
+        force = sign[:, None] * np.einsum("nji,nj->ni", frames, local[:, :3])
+        torque = sign[:, None] * np.einsum("nji,nj->ni", frames, local[:, 3:])
+        bodies, offsets = self._sole_bodies, self._sole_offsets
+        origins = data.xpos[bodies] + np.einsum(
+            "nij,nj->ni", data.xmat[bodies].reshape(-1, 3, 3), offsets
+        )
+        torque += _cross(contacts.pos - origins[sole], force)
+        rows = (sole[None, :] == np.arange(len(bodies))[:, None]).astype(float)
+        out += rows @ np.hstack((force, torque))  # sums per sole; other contacts drop out
 
     # ------------------------------------------------------------------ probes
     def _at(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray | None = None) -> Any:
@@ -226,3 +234,15 @@ class MujocoEngine:
         body, placement = self.anchor(frame_id)
         world = pin.SE3(data.xmat[body].reshape(3, 3).copy(), data.xpos[body].copy())
         return world * placement
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a × b of two (n, 3) arrays (numpy's ``cross`` costs ~70 µs on small ones)."""
+    return np.stack(
+        (
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ),
+        axis=1,
+    )

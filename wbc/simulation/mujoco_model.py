@@ -448,8 +448,12 @@ class StateMap:
             pv.append(pmodel.joints[jid].idx_v)
             mq.append(model.jnt_qposadr[jnt])
             mv.append(model.jnt_dofadr[jnt])
+        #: Joint addresses: Pinocchio's q/v indices and MuJoCo's qpos/qvel ones, pairwise.
         self.pin_q, self.pin_v = np.array(pq, dtype=int), np.array(pv, dtype=int)
         self.mj_q, self.mj_v = np.array(mq, dtype=int), np.array(mv, dtype=int)
+        # the same as slices where both orders agree (the common case: a faster copy)
+        self._q_pair = _contiguous(self.pin_q, self.mj_q)
+        self._v_pair = _contiguous(self.pin_v, self.mj_v)
         self.base_q = self.base_v = 0
         if self.floating:
             free = mj.mj_name2id(model, mj.mjtObj.mjOBJ_JOINT, pmodel.names[1])
@@ -462,34 +466,40 @@ class StateMap:
         if not self.floating:
             return np.eye(3)
         a = self.base_q
-        self._mj.mju_quat2Mat(self._rot, qpos[a + 3 : a + 7] / np.linalg.norm(qpos[a + 3 : a + 7]))
+        return self._rotation(qpos[a + 3 : a + 7])
+
+    def _rotation(self, wxyz: np.ndarray) -> np.ndarray:
+        self._mj.mju_quat2Mat(self._rot, wxyz / math.sqrt(wxyz @ wxyz))
         return self._rot.reshape(3, 3).copy()
 
     def to_mujoco(self, q: np.ndarray, v: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
         """Write Pinocchio's q (nq,), v (nv,) into MuJoCo's qpos and qvel (in place)."""
-        qpos[self.mj_q] = q[self.pin_q]
-        qvel[self.mj_v] = v[self.pin_v]
+        (pin_q, mj_q), (pin_v, mj_v) = self._q_pair, self._v_pair
+        qpos[mj_q] = q[pin_q]
+        qvel[mj_v] = v[pin_v]
         if self.floating:
             a, b = self.base_q, self.base_v
             qpos[a : a + 3] = q[0:3]
             qpos[a + 3] = q[6]  # (x, y, z, w) → (w, x, y, z)
             qpos[a + 4 : a + 7] = q[3:6]
-            qvel[b : b + 3] = self.rotation(qpos) @ v[0:3]  # LOCAL → world
+            qvel[b : b + 3] = self._rotation(qpos[a + 3 : a + 7]) @ v[0:3]  # LOCAL → world
             qvel[b + 3 : b + 6] = v[3:6]  # LOCAL in both
 
     def from_mujoco(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pinocchio's (q (nq,), v (nv,)) from MuJoCo's qpos and qvel."""
+        (pin_q, mj_q), (pin_v, mj_v) = self._q_pair, self._v_pair
         q = np.empty(len(qpos))
         v = np.empty(self.nv)
-        q[self.pin_q] = qpos[self.mj_q]
-        v[self.pin_v] = qvel[self.mj_v]
+        q[pin_q] = qpos[mj_q]
+        v[pin_v] = qvel[mj_v]
         if self.floating:
             a, b = self.base_q, self.base_v
-            quat = qpos[a + 3 : a + 7] / np.linalg.norm(qpos[a + 3 : a + 7])
+            wxyz = qpos[a + 3 : a + 7]
+            quat = wxyz / math.sqrt(wxyz @ wxyz)
             q[0:3] = qpos[a : a + 3]
             q[3:6] = quat[1:4]
             q[6] = quat[0]
-            v[0:3] = self.rotation(qpos).T @ qvel[b : b + 3]
+            v[0:3] = self._rotation(quat).T @ qvel[b : b + 3]
             v[3:6] = qvel[b + 3 : b + 6]
         return q, v
 
@@ -510,3 +520,14 @@ class StateMap:
             b = self.base_v
             out[b : b + 3] = self.rotation(qpos) @ np.cross(v[3:6], v[0:3])
         return out
+
+
+def _contiguous(a: np.ndarray, b: np.ndarray) -> tuple[Any, Any]:
+    """(a, b) as two slices if both are ranges of consecutive indices, else as they are."""
+    if (
+        len(a)
+        and np.array_equal(np.diff(a), np.ones(len(a) - 1))
+        and np.array_equal(np.diff(b), np.ones(len(b) - 1))
+    ):
+        return slice(int(a[0]), int(a[-1]) + 1), slice(int(b[0]), int(b[-1]) + 1)
+    return a, b
