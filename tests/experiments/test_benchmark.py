@@ -3,6 +3,7 @@ are measured on demand, not in tests)."""
 
 import json
 import math
+import sys
 
 from wbc.cli import main
 
@@ -46,3 +47,25 @@ def test_bench_quick_reports_every_field(tmp_path, capsys):
     if result["backend"] == "kernel":
         assert math.isfinite(result["floor_compiled_median_us"])
         assert result["floor_compiled_median_us"] > 0
+    # MuJoCo side by side (extra wbc[mujoco]): both engines timed, or a message saying why not
+    if result["mujoco"].startswith("mujoco "):
+        for key in ("sim_mujoco_step_us", "sim_frictional_interleaved_step_us"):
+            assert math.isfinite(result[key]) and result[key] > 0, key
+        assert result["sim_frictional_over_mujoco"] == (
+            result["sim_frictional_interleaved_step_us"] / result["sim_mujoco_step_us"]
+        )
+        assert result["realtime_factor_mujoco"] > 0
+    else:
+        assert "wbc[mujoco]" in result["mujoco"]
+        assert math.isnan(result["sim_mujoco_step_us"])
+
+
+def test_bench_without_mujoco_skips_the_side_by_side_with_a_message(monkeypatch):
+    from wbc.experiments import benchmark
+
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco now raises ImportError
+    result = benchmark._engines_side_by_side(None, (), None, 10)
+    assert math.isnan(result["sim_mujoco_step_us"])
+    assert math.isnan(result["sim_frictional_over_mujoco"])
+    (row,) = benchmark._mujoco_rows(result)
+    assert row[1].startswith("skipped") and 'pip install "wbc[mujoco]"' in row[1]

@@ -24,6 +24,7 @@ import pytest
 import wbc
 from wbc.exceptions import ChoiceError
 from wbc.model.elastic import SeriesElastic
+from wbc.simulation.disturbances import make_push
 
 pytest.importorskip("mujoco")
 
@@ -153,10 +154,14 @@ def test_contact_wrenches_are_mujocos_constraint_forces() -> None:
     model, data = robot.model, robot.model.createData()
     controller = wbc.momentum_balance(robot, tuple(robot.contacts))
     q, v = controller.q_desired.copy(), np.zeros(robot.nv)
+    # a push on the sole's own body must not count as a contact force
+    push = make_push(
+        "l_sole", robot.frame_id("l_sole"), [5.0, -3.0, 2.0], [0.1, 0.0, 0.2], 0.25, 1.0
+    )
     for k in range(300):  # standing, the soft contacts settled
         q_start = q
         tau = controller.compute(k * 1e-3, q, v)
-        q, v, wrenches, _ = engine.advance(q, v, tau, [], k * 1e-3)
+        q, v, wrenches, _ = engine.advance(q, v, tau, [push], k * 1e-3)
     names = list(robot.contacts)
     generalized = np.zeros(robot.nv)
     for k, name in enumerate(names):
@@ -169,9 +174,9 @@ def test_contact_wrenches_are_mujocos_constraint_forces() -> None:
     assert engine.data.ncon == 8  # the four corners of each sole box
     assert _rel(generalized, mujoco_force) <= 1e-9
     total = wrenches.sum(axis=0)
-    # standing still: the soles carry the weight (to the residual motion of the settled robot:
-    # its vertical CoM acceleration is about 1 mm/s², 1e-4 g)
-    assert total[2] == pytest.approx(robot.mass * 9.81, rel=1e-3)
+    # standing still: the soles carry the weight and the push (to the residual motion of the
+    # settled robot: its vertical CoM acceleration is about 1 mm/s², 1e-4 g)
+    assert total[2] == pytest.approx(robot.mass * 9.81 - 2.0, rel=1e-3)  # pushed up by 2 N
 
 
 def _qpos(engine: MujocoEngine, q: np.ndarray) -> np.ndarray:

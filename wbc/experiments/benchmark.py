@@ -3,6 +3,13 @@
 Everything is measured in this process, on this machine, in one run, so the ratios (the tick
 over the in-process *floor*: the C++ work no implementation of this formulation can avoid)
 are meaningful even on a noisy machine. Medians, p90 and max over repeated calls.
+
+With ``mujoco`` installed (extra ``wbc[mujoco]``), one control period of the embedded
+frictional simulator and of ``Simulator(engine="mujoco")`` are timed side by side, interleaved
+in blocks of :data:`BLOCK` periods, each engine on the states of its own closed loop (same
+robot, controller and CoM reference, same period index: MuJoCo's soft soles sit ≈ 0.1 mm
+into the ground, so the embedded simulator's states would give it partial contacts), and the
+closed loop is run in both.
 """
 
 from __future__ import annotations
@@ -157,6 +164,7 @@ def run_benchmark(
     for _ in range(steps):
         loop_sim.actuate(loop_ctrl.compute(loop_sim.time, loop_sim.q, loop_sim.v))
     rtf = steps * loop_sim.dt / (time.perf_counter() - start)
+    side_by_side = _engines_side_by_side(robot, feet, controller.q_desired, n)
 
     lin = linearize(momentum_balance(robot, feet))
     tick = _stats(ticks)
@@ -186,10 +194,69 @@ def run_benchmark(
         "sim_rigid_step_python_us": _stats(rigid_python)["median_us"],
         "sim_frictional_step_python_us": _stats(frictional_python)["median_us"],
         "realtime_factor": rtf,
+        **side_by_side,
         "linearize_s": lin.elapsed,
         "tsid": _tsid_status(),
     }
     return out
+
+
+def _engines_side_by_side(
+    robot: Any, feet: tuple[str, ...], q0: np.ndarray, n: int
+) -> dict[str, Any]:
+    """One control period of the embedded frictional simulator and of MuJoCo, interleaved.
+
+    Returns:
+        ``mujoco`` (the version, or why it is not available), ``sim_mujoco_step_us`` and
+        ``sim_frictional_interleaved_step_us`` (medians), ``sim_frictional_over_mujoco``
+        (their ratio), ``realtime_factor_mujoco`` (controller + MuJoCo closed loop); NaN
+        when MuJoCo is not importable.
+    """
+    nan = float("nan")
+    try:
+        import mujoco
+    except ImportError as err:
+        return {
+            "mujoco": f'not available ({type(err).__name__}): pip install "wbc[mujoco]"',
+            "sim_mujoco_step_us": nan,
+            "sim_frictional_interleaved_step_us": nan,
+            "sim_frictional_over_mujoco": nan,
+            "realtime_factor_mujoco": nan,
+        }
+
+    def simulator(engine: str) -> Simulator:
+        return Simulator(robot, contact_model="frictional", q0=q0, contacts=feet, engine=engine)
+
+    def closed_loop(engine: str) -> tuple[list[tuple[np.ndarray, np.ndarray, np.ndarray]], float]:
+        """The states and torques of n periods of the closed loop, and its real-time factor."""
+        sim = simulator(engine)
+        ctrl = momentum_balance(robot, feet, com_reference=Sinusoid())
+        periods = []
+        start = time.perf_counter()
+        for _ in range(n):
+            tau = ctrl.compute(sim.time, sim.q, sim.v)
+            periods.append((sim.q, sim.v, tau))
+            sim.actuate(tau)
+        return periods, n * sim.dt / (time.perf_counter() - start)
+
+    recorded = {engine: closed_loop(engine) for engine in ("wbc", "mujoco")}
+    sims = {engine: simulator(engine) for engine in recorded}
+    samples: dict[str, list[float]] = {engine: [] for engine in recorded}
+    for first in range(0, n, BLOCK):
+        for engine, sim in sims.items():
+            for q, v, tau in recorded[engine][0][first : first + BLOCK]:
+                sim.set_state(q, v)
+                begin = time.perf_counter()
+                sim.actuate(tau)
+                samples[engine].append(time.perf_counter() - begin)
+    step = {engine: _stats(values)["median_us"] for engine, values in samples.items()}
+    return {
+        "mujoco": f"mujoco {mujoco.__version__}",
+        "sim_mujoco_step_us": step["mujoco"],
+        "sim_frictional_interleaved_step_us": step["wbc"],
+        "sim_frictional_over_mujoco": step["wbc"] / step["mujoco"],
+        "realtime_factor_mujoco": recorded["mujoco"][1],
+    }
 
 
 def _tsid_status() -> str:
@@ -199,6 +266,20 @@ def _tsid_status() -> str:
     except Exception as err:  # any import failure: missing, or an ABI mismatch
         return f"not available ({type(err).__name__})"
     return "importable (comparison not implemented yet)"
+
+
+def _mujoco_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
+    if not result["mujoco"].startswith("mujoco "):
+        return [("MuJoCo side by side", f"skipped: mujoco {result['mujoco']}")]
+    return [
+        (
+            f"simulator period frictional / MuJoCo (interleaved, {result['mujoco']})",
+            f"{result['sim_frictional_interleaved_step_us']:.0f} / "
+            f"{result['sim_mujoco_step_us']:.0f} µs "
+            f"(ratio {result['sim_frictional_over_mujoco']:.2f})",
+        ),
+        ("closed loop real-time factor (MuJoCo)", f"{result['realtime_factor_mujoco']:.2f}"),
+    ]
 
 
 def format_benchmark(result: dict[str, Any]) -> str:
@@ -240,6 +321,7 @@ def format_benchmark(result: dict[str, Any]) -> str:
             f"{result['sim_frictional_step_python_us']:.0f} µs",
         ),
         ("closed loop real-time factor (frictional)", f"{result['realtime_factor']:.2f}"),
+        *_mujoco_rows(result),
         ("linearization", f"{result['linearize_s']:.2f} s"),
         ("TSID", result["tsid"]),
     ]

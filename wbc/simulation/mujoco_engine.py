@@ -7,8 +7,8 @@ the clipped torques on the motors, runs ``substeps`` calls of ``mj_step`` and ma
 back. The model, what is stripped from the URDF, the conventions and what differs from the
 embedded simulator by design are in :mod:`wbc.simulation.mujoco_model`.
 
-Contact wrenches are MuJoCo's contact forces (``mj_contactForce``) on each sole box, summed
-and moved to the sole frame origin, in world axes (LOCAL_WORLD_ALIGNED), averaged over the
+Contact wrenches are MuJoCo's contact forces on each sole box (the ``cfrc_ext`` of its body),
+moved to the sole frame origin, in world axes (LOCAL_WORLD_ALIGNED), averaged over the
 substeps, like the embedded simulator's. Pushes become ``xfrc_applied`` (world axes, at the
 body's CoM) on the body carrying the pushed frame, with the moment of the force about that
 CoM added, for each substep whose start lies in the push's window.
@@ -81,15 +81,10 @@ class MujocoEngine:
         self._probe = mj.MjData(self.model)
         self.state_map = StateMap(robot, mj, self.model)
         self._anchors: dict[int, tuple[int, pin.SE3]] = {}
-        self._sole_of_geom = np.full(self.model.ngeom, -1)  # contact row of each sole geom
-        for k, name in enumerate(self.contact_names):
-            self._sole_of_geom[
-                mj.mj_name2id(self.model, mj.mjtObj.mjOBJ_GEOM, f"wbc_sole_{name}")
-            ] = k
         soles = [self.anchor(robot.contact(name).frame_id) for name in self.contact_names]
         self._sole_bodies = np.array([body for body, _ in soles], dtype=int)
+        self._sole_roots = self.model.body_rootid[self._sole_bodies]
         self._sole_offsets = np.array([p.translation for _, p in soles]).reshape(-1, 3)
-        self._forces = np.zeros((64, 6))  # contact forces of a step, in each contact frame
         self._pushing = False
 
     def anchor(self, frame_id: int) -> tuple[int, pin.SE3]:
@@ -154,32 +149,28 @@ class MujocoEngine:
             data.xfrc_applied[body, 3:] += push.torque + _cross(arm, push.force[None, :])[0]
 
     def _add_wrenches(self, out: np.ndarray) -> None:
-        """Add each sole's contact wrench of the last step (world axes, at the sole origin)."""
-        mj, model, data = self._mj, self.model, self.data
-        n = data.ncon
-        if n == 0:
+        """Add each sole's contact wrench of the last step (world axes, at the sole origin).
+
+        MuJoCo's ``cfrc_ext`` of the body carrying a sole box is the total external wrench on
+        it, [torque; force] about the CoM of its kinematic tree, world axes: the sole's
+        contact forces, plus ``xfrc_applied`` when a push acts on that very body (taken out).
+        """
+        model, data = self.model, self.data
+        if data.ncon == 0:
             return
-        contacts = data.contact
-        geoms = contacts.geom
-        sole2, sole1 = self._sole_of_geom[geoms[:, 1]], self._sole_of_geom[geoms[:, 0]]
-        # MuJoCo's contact force acts on geom2, from geom1
-        sole = np.where(sole2 >= 0, sole2, sole1)
-        sign = np.where(sole2 >= 0, 1.0, -1.0)
-        if n > len(self._forces):
-            self._forces = np.zeros((2 * n, 6))
-        local = self._forces[:n]
-        for i in range(n):
-            mj.mj_contactForce(model, data, i, local[i])
-        frames = contacts.frame.reshape(n, 3, 3)  # rows: normal, tangents (world axes)
-        force = sign[:, None] * np.einsum("nji,nj->ni", frames, local[:, :3])
-        torque = sign[:, None] * np.einsum("nji,nj->ni", frames, local[:, 3:])
-        bodies, offsets = self._sole_bodies, self._sole_offsets
-        origins = data.xpos[bodies] + np.einsum(
-            "nij,nj->ni", data.xmat[bodies].reshape(-1, 3, 3), offsets
-        )
-        torque += _cross(contacts.pos - origins[sole], force)
-        rows = (sole[None, :] == np.arange(len(bodies))[:, None]).astype(float)
-        out += rows @ np.hstack((force, torque))  # sums per sole; other contacts drop out
+        self._mj.mj_rnePostConstraint(model, data)  # cfrc_ext from the step's contact forces
+        bodies = self._sole_bodies
+        ext = data.cfrc_ext[bodies]
+        force, torque = ext[:, 3:], ext[:, :3]
+        centres = data.subtree_com[self._sole_roots]
+        if self._pushing:
+            push = data.xfrc_applied[bodies]  # [force; torque] at each body's CoM
+            force = force - push[:, :3]
+            torque = torque - push[:, 3:] - _cross(data.xipos[bodies] - centres, push[:, :3])
+        rotations = data.xmat[bodies].reshape(-1, 3, 3)
+        origins = data.xpos[bodies] + np.einsum("nij,nj->ni", rotations, self._sole_offsets)
+        out[:, :3] += force
+        out[:, 3:] += torque + _cross(centres - origins, force)
 
     # ------------------------------------------------------------------ probes
     def _at(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray | None = None) -> Any:
