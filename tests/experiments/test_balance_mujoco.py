@@ -54,10 +54,10 @@ def test_classical_one_foot_instability_shows_in_mujoco_and_the_default_law_hold
     """iCub on the left foot in the authors' posture, started at rest, CoM held.
 
     The classical law with the 2016 gains has a complex pair at Re λ = +3.82 1/s (see the
-    stability suite): in MuJoCo the robot's settling into its soft contacts (≈ 0.1 mm) is the
-    seed, and the robot is lost within a second or two (measured: 0.9 s; the embedded
+    stability suite): in MuJoCo the robot's settling into its soft contacts (≈ 0.05 mm) is
+    the seed, and the robot is lost within a second or two (measured: 1.3 s; the embedded
     frictional simulator, seeded by round-off only: 4.6 s). The default law, in exactly the
-    same setting, holds for the whole 15 s with a small joint error (measured: 0.017 rad,
+    same setting, holds for the whole 15 s with a small joint error (measured: 0.005 rad,
     the soft contact's compliance; 0.05 rad would mean a slow drift).
     """
 

@@ -115,21 +115,40 @@ def test_blow_up_raises(icub: wbc.Robot) -> None:
     assert np.isfinite(sim.q).all()  # the last good state is kept
 
 
-def test_balances_with_the_default_law(icub: wbc.Robot) -> None:
-    """Two feet, the default 3 cm 0.3 Hz sinusoid, 2 s: the controller tracks the CoM in MuJoCo.
+def test_balances_with_the_default_law_and_the_soles_do_not_creep(icub: wbc.Robot) -> None:
+    """Two feet, a 35 mm 0.35 Hz sinusoid, 3 s: the controller tracks the CoM in MuJoCo.
 
-    The embedded simulator gives 0.011 mm RMS over 10 s; MuJoCo's soft contacts give about
-    the same (0.006 mm over 0.5–2 s here); 0.05 mm would mean the engines disagree on the
-    robot or on the contacts.
+    The embedded simulator gives 0.017 mm RMS (over 30 s); MuJoCo about the same. Regression:
+    with MuJoCo's own friction settings (no noslip pass, solref 0.02 s, pyramidal cone) the
+    soles crept apart under the stance's internal forces, 7 mm in these 3 s (and 28 mm in
+    the 10-s ``wbc balance`` run), within the friction cone; now they stay within 0.05 mm
+    (measured), and 0.1 mm is the bound.
     """
     from wbc.references import Sinusoid
 
     feet = tuple(icub.contacts)
-    controller = wbc.momentum_balance(icub, feet, com_reference=Sinusoid())
+    controller = wbc.momentum_balance(
+        icub, feet, com_reference=Sinusoid(amplitude=0.035, frequency=0.35)
+    )
     sim = wbc.Simulator(icub, q0=controller.q_desired, contacts=feet, engine="mujoco")
-    log = wbc.run(sim, controller, duration=2.0)
+    model, data = icub.model, icub.model.createData()
+
+    def soles() -> np.ndarray:
+        pin.framesForwardKinematics(model, data, sim.q)
+        return np.array([data.oMf[icub.contact(f).frame_id].translation for f in feet])
+
+    start = soles()
+    slip = 0.0
+
+    def watch(_: wbc.Simulator) -> None:
+        nonlocal slip
+        if sim.steps % 50 == 0:
+            slip = max(slip, float(np.abs(soles() - start)[:, :2].max()))
+
+    log = wbc.run(sim, controller, duration=3.0, callbacks=[watch])
     errors = np.array([np.linalg.norm(s.com_error) for s in log.status[500:]])
     assert {s.qp_status for s in log.status} == {"OK"}
     assert np.sqrt(np.mean(errors**2)) < 5e-5
+    assert slip < 1e-4
     fz = sum(w[:, 2] for w in log.wrenches.values())
     assert np.all(np.abs(fz[500:] / (icub.mass * 9.81) - 1.0) < 0.05)  # the CoM accelerates

@@ -22,7 +22,8 @@ MuJoCo's URDF importer, so that a second parser checks Pinocchio's kinematics an
   (``robots/*.toml``) in the contact frame's z = 0 plane, massless, colliding with the ground
   plane z = 0 only, and only for the active contacts (the embedded simulator's rule);
 * contact softness ``solref``/``solimp``, friction, cone, integrator and solver settings
-  from :class:`MujocoOptions` (defaults: MuJoCo's own, except the integrator).
+  from :class:`MujocoOptions` (defaults: MuJoCo's own, except the integrator and three
+  settings that keep the soles from creeping; the class says why).
 
 Conventions, mapped in one place (:class:`StateMap`)
 ----------------------------------------------------
@@ -38,9 +39,9 @@ Conventions, mapped in one place (:class:`StateMap`)
 
 What differs by design
 ----------------------
-* contacts are MuJoCo's soft constraints (solref/solimp: the soles sink by about 0.1 mm under
-  the robot's weight and slide at a small creep speed under friction), where the embedded
-  simulator has hard corner contacts (frictional) or welds (rigid; not offered here);
+* contacts are MuJoCo's soft constraints (solref/solimp: the soles sink by about 0.05 mm under
+  the robot's weight, and shift by a few hundredths of a millimetre as they load), where the
+  embedded simulator has hard corner contacts (frictional) or welds (rigid; not offered);
 * the embedded simulator integrates the elastic joints implicitly (h·d + h²·k added to the
   armature on their velocity indices); MuJoCo's ``implicitfast``/``Euler`` integrators treat
   joint damping implicitly and stiffness explicitly, with no added armature;
@@ -109,9 +110,18 @@ class MujocoOptions:
 
     The timestep is the simulator's h = dt / substeps and gravity the simulator's.
 
+    Three defaults are not MuJoCo's, because its soft friction lets feet creep: with MuJoCo's
+    own (solref 0.02 s, pyramidal cone, no noslip pass) iCub's soles slid 28 mm in the 10-s
+    ``wbc balance`` run under the internal lateral forces (≈ 10 N each) that two-feet stances
+    carry, with |f_t|/f_n = 0.07, far inside the friction cone. The noslip pass removes the
+    creep, the stiffer time constant most of the slip while the contacts load up, and the
+    elliptic cone (the embedded simulator's Coulomb cone) the rest: measured over 8 s of the
+    35 mm, 0.35 Hz two-feet sinusoid, the soles then stay within 0.05 mm of where they
+    started (7 mm after 3 s with MuJoCo's defaults).
+
     Attributes:
-        solref: Contact (time constant [s], damping ratio [-]); MuJoCo's default (0.02, 1).
-            The time constant should be at least 2 h.
+        solref: Contact (time constant [s], damping ratio [-]); default (0.005, 1), MuJoCo's
+            is (0.02, 1). MuJoCo clamps the time constant to at least 2 h.
         solimp: Contact impedance (d0, d_width, width [m], midpoint, power); MuJoCo's default
             (0.9, 0.95, 0.001, 0.5, 2).
         friction: Sliding friction coefficient μ of every sole [-]; None (default): each
@@ -120,28 +130,33 @@ class MujocoOptions:
         condim: 3 (default): point contacts with sliding friction at the box corners, the
             torsion coming from the corner forces, as in the embedded simulator; 4 adds
             torsional friction.
-        cone: Friction cone, "pyramidal" (MuJoCo's default) or "elliptic".
+        cone: Friction cone, "elliptic" (default) or "pyramidal" (MuJoCo's default).
         integrator: "implicitfast" (default: implicit in joint damping, MuJoCo's
             recommendation), "Euler", "implicit" or "RK4".
         iterations: Constraint solver iterations (MuJoCo's default 100).
         tolerance: Constraint solver tolerance (MuJoCo's default 1e-8).
         joint_limits: Enforce the URDF joint limits as MuJoCo limit constraints (default
             off: the embedded simulator does not enforce them).
+        impratio: Ratio of frictional to normal constraint impedance (MuJoCo's default 1).
+        noslip_iterations: Iterations of MuJoCo's noslip post-solver, which removes the
+            tangential creep of soft friction; default 10 (MuJoCo's is 0, no pass).
 
     Raises:
         InvalidParameter: A value of the wrong shape, sign or type.
         ChoiceError: Unknown cone or integrator.
     """
 
-    solref: tuple[float, float] = (0.02, 1.0)
+    solref: tuple[float, float] = (0.005, 1.0)
     solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
     friction: float | None = None
     condim: int = 3
-    cone: str = "pyramidal"
+    cone: str = "elliptic"
     integrator: str = "implicitfast"
     iterations: int = 100
     tolerance: float = 1e-8
     joint_limits: bool = False
+    impratio: float = 1.0
+    noslip_iterations: int = 10
 
     def __post_init__(self) -> None:
         for name, size in (("solref", 2), ("solimp", 5)):
@@ -168,6 +183,10 @@ class MujocoOptions:
         if self.iterations < 1:
             raise InvalidParameter("iterations", self.iterations, "must be a positive integer")
         object.__setattr__(self, "tolerance", require_positive("tolerance", self.tolerance))
+        object.__setattr__(self, "impratio", require_positive("impratio", self.impratio))
+        n = self.noslip_iterations
+        if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+            raise InvalidParameter("noslip_iterations", n, "must be an integer >= 0")
         if not isinstance(self.joint_limits, bool):
             raise InvalidParameter("joint_limits", self.joint_limits, "must be True or False")
 
@@ -314,6 +333,8 @@ def build_model(
     option.cone = getattr(mj.mjtCone, f"mjCONE_{options.cone.upper()}")
     option.iterations = options.iterations
     option.tolerance = options.tolerance
+    option.impratio = options.impratio
+    option.noslip_iterations = options.noslip_iterations
     # a bad acceleration must surface as SimulationDiverged, not as a silent reset
     option.disableflags |= mj.mjtDisableBit.mjDSBL_AUTORESET
     if contact_model == "none":
