@@ -78,8 +78,8 @@ class Simulator:
             for free motion; "rigid" is not offered). Sensors, actuators, clipping and
             pushes behave the same; the state stays in Pinocchio's conventions.
         engine_options: Options of the engine: for "mujoco" a
-            :class:`~wbc.simulation.mujoco_engine.MujocoOptions` or a dict of its fields
-            (contact solref/solimp, friction, cone, integrator, solver); None: defaults.
+            :class:`~wbc.simulation.mujoco_model.MujocoOptions` or a dict of its fields
+            (contact solref/solimp, friction, cone, integrator, solver, noslip); None: defaults.
 
     Raises:
         InvalidParameter: dt, substeps or max_velocity not positive, gravity not (3,) finite.
