@@ -221,3 +221,27 @@ def test_bad_engine_input() -> None:
         MujocoOptions(solimp=(0.9, 0.95))
     with pytest.raises(ChoiceError, match="integrator"):
         MujocoOptions(integrator="leapfrog")
+
+
+def test_options_reach_the_mujoco_model() -> None:
+    """URDF joint limits (MuJoCo's parse against Pinocchio's), motors, soles and settings."""
+    robot = wbc.load_robot("talos", geometry=False)
+    engine = _engine(robot, "frictional", joint_limits=True, condim=4, friction=0.5)
+    mj, model = engine.model, robot.model
+    for name in robot.actuated_joints:
+        jnt = mj.joint(name)
+        idx_q = model.joints[model.getJointId(name)].idx_q
+        assert jnt.limited[0]
+        expected = [model.lowerPositionLimit[idx_q], model.upperPositionLimit[idx_q]]
+        assert np.allclose(jnt.range, expected, rtol=0, atol=1e-12)
+    assert mj.nu == robot.na and not mj.actuator_ctrllimited.any()  # the test passes inf
+    for contact in robot.contacts.values():
+        geom = mj.geom(f"wbc_sole_{contact.name}")
+        (x0, x1), (y0, y1) = contact.x_range, contact.y_range
+        assert np.allclose(geom.size[:2], [(x1 - x0) / 2, (y1 - y0) / 2])
+        assert geom.condim[0] == 4
+        assert np.allclose(geom.friction[:2], [0.5, contact.torsional_friction])
+    assert mj.opt.noslip_iterations == 10 and mj.opt.timestep == 1e-3
+    limited = wbc.Simulator(robot, engine="mujoco")._engine.model  # clip_torques: URDF limits
+    assert limited.actuator_ctrllimited.all()
+    assert np.allclose(limited.actuator_ctrlrange[:, 1], robot.torque_limits)
