@@ -481,6 +481,7 @@ class StateMap:
             self.base_q = int(model.jnt_qposadr[free])
             self.base_v = int(model.jnt_dofadr[free])
         self._rot = np.zeros(9)
+        self._vec, self._inverse = np.zeros(3), np.zeros(4)
 
     def rotation(self, qpos: np.ndarray) -> np.ndarray:
         """Base rotation R (world ← root), shape (3, 3), from MuJoCo's qpos (identity if fixed)."""
@@ -503,7 +504,10 @@ class StateMap:
             qpos[a : a + 3] = q[0:3]
             qpos[a + 3] = q[6]  # (x, y, z, w) → (w, x, y, z)
             qpos[a + 4 : a + 7] = q[3:6]
-            qvel[b : b + 3] = self._rotation(qpos[a + 3 : a + 7]) @ v[0:3]  # LOCAL → world
+            wxyz = qpos[a + 3 : a + 7]
+            unit = wxyz / math.sqrt(wxyz @ wxyz)
+            self._mj.mju_rotVecQuat(self._vec, v[0:3], unit)  # LOCAL → world: R v
+            qvel[b : b + 3] = self._vec
             qvel[b + 3 : b + 6] = v[3:6]  # LOCAL in both
 
     def from_mujoco(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -520,7 +524,9 @@ class StateMap:
             q[0:3] = qpos[a : a + 3]
             q[3:6] = quat[1:4]
             q[6] = quat[0]
-            v[0:3] = self._rotation(quat).T @ qvel[b : b + 3]
+            self._mj.mju_negQuat(self._inverse, quat)
+            self._mj.mju_rotVecQuat(self._vec, qvel[b : b + 3], self._inverse)  # Rᵀ v: LOCAL
+            v[0:3] = self._vec
             v[3:6] = qvel[b + 3 : b + 6]
         return q, v
 
