@@ -12,8 +12,10 @@ MuJoCo's URDF importer, so that a second parser checks Pinocchio's kinematics an
 * a free joint on the root link for a floating-base robot;
 * the joints Pinocchio's model locked (iCub's wrists) deleted, their child bodies rotated by
   the locked angle (read from the reduced Pinocchio model's frames);
-* joint damping and friction loss from the URDF's ``<dynamics>`` set to zero and joint
-  limits off (``joint_limits=False``), as in the embedded simulator, which applies neither;
+* joint damping and friction loss from the URDF's ``<dynamics>`` set to zero, the
+  importer's clamp of joint torques at the URDF effort (``actfrcrange``) removed (the motors'
+  ``ctrlrange`` limits the torques instead) and joint limits off (``joint_limits=False``), as
+  in the embedded simulator, which applies none of them;
 * each virtual elastic joint (``robot.elastic_joints``) gets MuJoCo's joint ``stiffness``,
   ``damping`` and ``springref`` = k, d, q_rest: the same τ = −k (q − q_rest) − d q̇;
 * each actuated joint a torque motor (gear 1) in ``robot.actuated_joints`` order, with
