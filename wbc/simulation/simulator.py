@@ -19,7 +19,7 @@ any stiffness (h² λ_max((M + h²K)⁻¹ K) < 1 < 4), with a frequency error
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any, overload
 
 import numpy as np
@@ -108,7 +108,7 @@ class Simulator:
         clip_torques: bool = True,
         backend: str = "auto",
         engine: str = "wbc",
-        engine_options: Mapping[str, Any] | Any = None,
+        engine_options: Any = None,
     ) -> None:
         self.robot = robot
         self.dt = require_positive("dt", dt)
