@@ -82,9 +82,11 @@ class MujocoEngine:
         self.state_map = StateMap(robot, mj, self.model)
         self._anchors: dict[int, tuple[int, pin.SE3]] = {}
         soles = [self.anchor(robot.contact(name).frame_id) for name in self.contact_names]
-        self._sole_bodies = np.array([body for body, _ in soles], dtype=int)
-        self._sole_roots = self.model.body_rootid[self._sole_bodies]
-        self._sole_offsets = np.array([p.translation for _, p in soles]).reshape(-1, 3)
+        #: (body id, kinematic tree root id, sole origin in the body) of each declared contact
+        self._sole_info = [
+            (body, int(self.model.body_rootid[body]), tuple(p.translation.tolist()))
+            for body, p in soles
+        ]
         self._pushing = False
 
     def anchor(self, frame_id: int) -> tuple[int, pin.SE3]:
@@ -145,8 +147,8 @@ class MujocoEngine:
             body, placement = self.anchor(push.frame_id)
             point = data.xpos[body] + data.xmat[body].reshape(3, 3) @ placement.translation
             data.xfrc_applied[body, :3] += push.force
-            arm = (point - data.xipos[body])[None, :]
-            data.xfrc_applied[body, 3:] += push.torque + _cross(arm, push.force[None, :])[0]
+            arm = point - data.xipos[body]
+            data.xfrc_applied[body, 3:] += push.torque + _cross3(arm, push.force)
 
     def _add_wrenches(self, out: np.ndarray) -> None:
         """Add each sole's contact wrench of the last step (world axes, at the sole origin).
@@ -159,18 +161,31 @@ class MujocoEngine:
         if data.ncon == 0:
             return
         self._mj.mj_rnePostConstraint(model, data)  # cfrc_ext from the step's contact forces
-        bodies = self._sole_bodies
-        ext = data.cfrc_ext[bodies]
-        force, torque = ext[:, 3:], ext[:, :3]
-        centres = data.subtree_com[self._sole_roots]
-        if self._pushing:
-            push = data.xfrc_applied[bodies]  # [force; torque] at each body's CoM
-            force = force - push[:, :3]
-            torque = torque - push[:, 3:] - _cross(data.xipos[bodies] - centres, push[:, :3])
-        rotations = data.xmat[bodies].reshape(-1, 3, 3)
-        origins = data.xpos[bodies] + np.einsum("nij,nj->ni", rotations, self._sole_offsets)
-        out[:, :3] += force
-        out[:, 3:] += torque + _cross(centres - origins, force)
+        ext, com, xpos, xmat = data.cfrc_ext, data.subtree_com, data.xpos, data.xmat
+        # a few 3-vectors per sole: plain floats cost less than numpy calls on tiny arrays
+        for k, (body, root, (ox, oy, oz)) in enumerate(self._sole_info):
+            tx, ty, tz, fx, fy, fz = ext[body].tolist()
+            cx, cy, cz = com[root].tolist()
+            if self._pushing:  # [force; torque] at the body's CoM, not a contact force
+                px, py, pz, qx, qy, qz = data.xfrc_applied[body].tolist()
+                ix, iy, iz = (data.xipos[body] - com[root]).tolist()
+                fx, fy, fz = fx - px, fy - py, fz - pz
+                tx -= qx + iy * pz - iz * py
+                ty -= qy + iz * px - ix * pz
+                tz -= qz + ix * py - iy * px
+            r = xmat[body].tolist()
+            x, y, z = xpos[body].tolist()
+            ax = cx - (x + r[0] * ox + r[1] * oy + r[2] * oz)  # centre − sole origin
+            ay = cy - (y + r[3] * ox + r[4] * oy + r[5] * oz)
+            az = cz - (z + r[6] * ox + r[7] * oy + r[8] * oz)
+            out[k] += (
+                fx,
+                fy,
+                fz,
+                tx + ay * fz - az * fy,
+                ty + az * fx - ax * fz,
+                tz + ax * fy - ay * fx,
+            )
 
     # ------------------------------------------------------------------ probes
     def _at(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray | None = None) -> Any:
@@ -227,13 +242,7 @@ class MujocoEngine:
         return world * placement
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise a × b of two (n, 3) arrays (numpy's ``cross`` costs ~70 µs on small ones)."""
-    return np.stack(
-        (
-            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
-            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
-        ),
-        axis=1,
-    )
+def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The cross product a × b of two 3-vectors (cheaper than numpy's ``cross`` on these)."""
+    (ax, ay, az), (bx, by, bz) = a.tolist(), b.tolist()
+    return np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
