@@ -75,3 +75,17 @@ def test_classical_one_foot_instability_shows_in_mujoco_and_the_default_law_hold
     assert default.qp_status_counts == {"OK": 15000}
     assert default.joint_error_max_rad < 0.05
     assert np.isfinite(default.com_rms_m) and default.com_rms_m < 1e-4
+
+
+def test_series_elastic_ankles_balance_in_mujoco() -> None:
+    """k = 100 N·m/rad series-elastic ankle pitch, steered (rigid-equivalent), two feet, the
+    35 mm 0.35 Hz sinusoid, 3 s. The springs are MuJoCo joint springs here; the CoM RMS is
+    0.089 mm (embedded: 0.090 mm over the same 3 s, 0.08 mm over 30 s). 0.2 mm would mean
+    the springs or the rotors differ between the two engines."""
+    spec = BalanceSpec(
+        amplitude=0.035, frequency=0.35, duration=3.0, sim="mujoco", elastic_ankles=100.0
+    )
+    result = run_balance(spec, progress=False)
+    assert not (result.fell or result.diverged)
+    assert result.qp_status_counts == {"OK": 3000}
+    assert result.com_rms_m < 2e-4
