@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -106,7 +108,8 @@ def test_push_impulse_changes_the_momentum(icub: wbc.Robot, engine: str) -> None
     assert np.linalg.norm(l1 - l0 - expected_l) <= 0.01 * np.linalg.norm(expected_l)
 
 
-def test_blow_up_raises(icub: wbc.Robot) -> None:
+def test_blow_up_raises(icub: wbc.Robot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to ./MUJOCO_LOG.TXT
     sim = wbc.Simulator(icub, contact_model="none", clip_torques=False, engine="mujoco")
     u = np.full(icub.na, 1e9)
     with pytest.raises(wbc.SimulationDiverged):
