@@ -46,7 +46,7 @@ from .outcomes import FALL_WATCH_S, JOINT_ERROR_STOP_RAD, FallDetector, LimitMon
 
 TRUE_COM_ERROR_FROM_S = 5.0
 """Start of the window of ``true_com_error_max_m`` [s] (after the transient)."""
-SIMULATORS = ("rigid", "frictional")
+SIMULATORS = ("rigid", "frictional", "mujoco")
 ELASTIC_LAWS = ("rigid-equivalent", "passive")
 
 
@@ -64,8 +64,10 @@ class BalanceSpec:
         frequency: CoM sinusoid frequency [Hz].
         axis: Sinusoid axis, ``"x"``, ``"y"`` or ``"z"``.
         duration: Simulated time [s].
-        sim: ``"rigid"`` (feet welded, torques not clipped: the paper's setting) or
-            ``"frictional"`` (unilateral Coulomb contacts, torques clipped to the URDF).
+        sim: ``"rigid"`` (feet welded, torques not clipped: the paper's setting),
+            ``"frictional"`` (unilateral Coulomb contacts, torques clipped to the URDF) or
+            ``"mujoco"`` (MuJoCo's soft frictional contacts, torques clipped; extra
+            ``wbc[mujoco]``).
         dt: Control and simulation period [s].
         seed: Seed of the initial perturbation (None: start exactly at the equilibrium).
         elastic_ankles: Stiffness of series-elastic joints after both ankle pitch joints
@@ -433,7 +435,8 @@ def run_balance(
     sim = Simulator(
         robot,
         dt=spec.dt,
-        contact_model=spec.sim,
+        contact_model="frictional" if spec.sim == "mujoco" else spec.sim,
+        engine="mujoco" if spec.sim == "mujoco" else "wbc",
         q0=controller.q_desired,
         contacts=contacts,
         clip_torques=not welded,
