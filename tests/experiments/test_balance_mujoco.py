@@ -67,10 +67,12 @@ def test_classical_one_foot_instability_shows_in_mujoco_and_the_default_law_hold
         )
 
     classical = run_balance(spec("classical", "nava2016"), progress=False)
-    assert classical.diverged and classical.diverged_at_s is not None
-    assert classical.diverged_at_s < 15.0
+    # lost: a fall or the 1 rad joint-error stop (wbc.experiments.outcomes), within 15 s
+    lost_at = classical.fell_at_s if classical.fell else classical.joint_error_stop_at_s
+    assert not classical.bounded and lost_at is not None
+    assert lost_at < 15.0
     default = run_balance(spec("default", "nava2016"), progress=False)
-    assert not default.diverged and not default.fell
+    assert default.bounded
     assert default.duration_s == pytest.approx(15.0)
     assert default.qp_status_counts == {"OK": 15000}
     assert default.joint_error_max_rad < 0.05
@@ -86,6 +88,6 @@ def test_series_elastic_ankles_balance_in_mujoco() -> None:
         amplitude=0.035, frequency=0.35, duration=3.0, sim="mujoco", elastic_ankles=100.0
     )
     result = run_balance(spec, progress=False)
-    assert not (result.fell or result.diverged)
+    assert result.bounded
     assert result.qp_status_counts == {"OK": 3000}
     assert result.com_rms_m < 2e-4
