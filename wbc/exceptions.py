@@ -144,10 +144,13 @@ class ConfigError(WbcError, ValueError):
 
     Attributes:
         where: The file and line, or the key, where the problem is.
+        key: The offending key ("" when the problem is not one key's).
     """
 
-    def __init__(self, message: str, where: str = "") -> None:
+    def __init__(self, message: str, where: str = "", key: str = "") -> None:
         self.where = where
+        self.key = key
+        self.message = message
         super().__init__(f"{where}: {message}" if where else message)
 
 
@@ -211,7 +214,12 @@ def require_finite(name: str, value: Sequence[float] | Any) -> None:
     """
     import numpy as np
 
-    arr = np.asarray(value, dtype=float)
+    if isinstance(value, bool) or (isinstance(value, np.ndarray) and value.dtype == bool):
+        raise InvalidParameter(name, value, "must be numbers, not booleans")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError) as err:
+        raise InvalidParameter(name, value, "must be numbers") from err
     if not np.all(np.isfinite(arr)):
         raise InvalidParameter(name, value, "must be finite (no NaN or inf)")
 
@@ -222,15 +230,39 @@ def require_number(name: str, value: Any) -> float:
     Raises:
         InvalidParameter: Not a number, a bool, NaN or infinite.
     """
-    if isinstance(value, bool):
+    if isinstance(value, bool | str | bytes):
         raise InvalidParameter(name, value, "must be a number")
     try:
         x = float(value)
-    except (TypeError, ValueError) as err:
+    except (TypeError, ValueError, OverflowError) as err:
         raise InvalidParameter(name, value, "must be a number") from err
     if not math.isfinite(x):
         raise InvalidParameter(name, value, "must be finite (no NaN or inf)")
     return x
+
+
+def require_integer(name: str, value: Any, *, low: int | None = None) -> int:
+    """Return ``int(value)`` if it is an integer (not a bool, not a float) >= ``low``.
+
+    Raises:
+        InvalidParameter: Not an integer, a bool, or below ``low``.
+    """
+    import numpy as np
+
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise InvalidParameter(name, value, "must be an integer")
+    if low is not None and value < low:
+        raise InvalidParameter(name, value, f"must be an integer >= {low}")
+    return int(value)
+
+
+def require_seed(name: str, value: Any) -> int | None:
+    """A random seed: None, or an integer >= 0 (what numpy's generators accept).
+
+    Raises:
+        InvalidParameter: Negative, not an integer, or a bool.
+    """
+    return None if value is None else require_integer(name, value, low=0)
 
 
 def require_positive(name: str, value: float, *, allow_zero: bool = False) -> float:
@@ -241,12 +273,7 @@ def require_positive(name: str, value: float, *, allow_zero: bool = False) -> fl
         value: The scalar to check.
         allow_zero: Accept zero as well.
     """
-    try:
-        x = float(value)
-    except (TypeError, ValueError) as err:
-        raise InvalidParameter(name, value, "must be a number") from err
-    if not (x == x and abs(x) != float("inf")):
-        raise InvalidParameter(name, value, "must be finite (no NaN or inf)")
+    x = require_number(name, value)
     if x < 0 or (x == 0 and not allow_zero):
         raise InvalidParameter(name, value, "must be >= 0" if allow_zero else "must be > 0")
     return x

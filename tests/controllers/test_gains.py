@@ -298,8 +298,8 @@ def test_resolve_rejects_gains_of_another_robot_size(robot):
         resolve_gains(robot, wrong, ("l_sole",))
 
 
-def test_resolve_rejects_a_damping_of_the_wrong_size(robot):
+def test_a_damping_of_another_size_than_the_stiffness_is_refused_at_construction():
     mom = MomentumGains.from_values(1.0, 1.0, 1.0)
-    wrong = BalanceGains(mom, np.eye(robot.na), np.eye(3))
-    with pytest.raises(InvalidGain):
-        resolve_gains(robot, wrong, ("l_sole",))
+    with pytest.raises(InvalidGain) as info:
+        BalanceGains(mom, np.eye(23), np.eye(3))
+    assert info.value.name == "posture_kd"

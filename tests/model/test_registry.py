@@ -289,7 +289,7 @@ def test_registry_file_with_unknown_key(tmp_path, monkeypatch):
     [
         ("swing_foot_lift = 0.03\n[one_foot_posture_deg]\nl_knee = -20.0\n", "not both"),
         ('[one_foot_posture_deg]\nl_knee = "bent"\n', "one_foot_posture_deg"),
-        ("[one_foot_posture_deg]\nl_knee = nan\n", "non-finite"),
+        ("[one_foot_posture_deg]\nl_knee = nan\n", "l_knee: expected a finite number"),
     ],
 )
 def test_registry_one_foot_posture_is_validated(tmp_path, monkeypatch, text, match):

@@ -10,7 +10,6 @@ The same layout loads from a standalone TOML file with :func:`load_gains`.
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,16 +19,30 @@ import numpy as np
 
 from ..exceptions import ChoiceError, ConfigError, InvalidGain
 from ..model.robot import Robot
+from ..resources import data_dir
+from ..validation import Table, check_array, read_toml
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+_MOMENTUM_KEYS = ("kp_linear", "ki_linear", "kp_angular", "ki_angular")
+_MODE_KEYS = ("posture_kp", "posture_kd")
 
 
-def _matrix(name: str, value: Any, size: int, *, definite: bool) -> np.ndarray:
-    """A gain as a symmetric (size, size) matrix, checked positive (semi)definite."""
-    arr = np.asarray(value, dtype=float)
+def _matrix(name: str, value: Any, size: int | None, *, definite: bool) -> np.ndarray:
+    """A gain as a symmetric (size, size) matrix, checked positive (semi)definite.
+
+    ``size=None``: any square matrix (a scalar or a vector is then refused).
+    """
+    if isinstance(value, bool) or (isinstance(value, np.ndarray) and value.dtype == bool):
+        raise InvalidGain(name, value, "must be numbers, not booleans")
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError, OverflowError) as err:
+        raise InvalidGain(
+            name, value, "must be a number or a rectangular array of numbers"
+        ) from err
+    if size is None:
+        if arr.ndim != 2 or arr.shape[0] != arr.shape[1]:
+            raise InvalidGain(name, value, "must be a square matrix")
+        size = arr.shape[0]
     if arr.ndim == 0:
         arr = arr * np.eye(size)
     elif arr.shape == (size,):
@@ -67,6 +80,16 @@ class MomentumGains:
     kp_angular: np.ndarray
     ki_angular: np.ndarray
 
+    def __post_init__(self) -> None:
+        """Validate (and convert) every gain, however the object was built.
+
+        Raises:
+            InvalidGain: A gain of the wrong shape, not symmetric or not positive.
+        """
+        for name in _MOMENTUM_KEYS:
+            value = _matrix(name, getattr(self, name), 3, definite=name != "ki_angular")
+            object.__setattr__(self, name, value)
+
     @classmethod
     def from_values(
         cls, kp_linear: Any, ki_linear: Any, kp_angular: Any, ki_angular: Any = 0.0
@@ -76,12 +99,7 @@ class MomentumGains:
         Raises:
             InvalidGain: A gain of the wrong shape, not symmetric or not positive.
         """
-        return cls(
-            kp_linear=_matrix("kp_linear", kp_linear, 3, definite=True),
-            ki_linear=_matrix("ki_linear", ki_linear, 3, definite=True),
-            kp_angular=_matrix("kp_angular", kp_angular, 3, definite=True),
-            ki_angular=_matrix("ki_angular", ki_angular, 3, definite=False),
-        )
+        return cls(kp_linear, ki_linear, kp_angular, ki_angular)
 
     @property
     def kp(self) -> np.ndarray:
@@ -115,6 +133,25 @@ class BalanceGains:
     posture_kd: np.ndarray
     name: str = "custom"
 
+    def __post_init__(self) -> None:
+        """Validate the gains, however the object was built (a hand-built one included).
+
+        Raises:
+            InvalidGain: ``momentum`` not a :class:`MomentumGains`; a postural gain not a
+                square, symmetric, positive definite matrix, or of different sizes.
+        """
+        if not isinstance(self.momentum, MomentumGains):
+            raise InvalidGain("momentum", self.momentum, "must be a MomentumGains")
+        kp = _matrix("posture_kp", self.posture_kp, None, definite=True)
+        kd = _matrix("posture_kd", self.posture_kd, None, definite=True)
+        if kd.shape != kp.shape:
+            raise InvalidGain(
+                "posture_kd", kd.shape, f"must have the shape of posture_kp {kp.shape}"
+            )
+        object.__setattr__(self, "posture_kp", kp)
+        object.__setattr__(self, "posture_kd", kd)
+        object.__setattr__(self, "name", str(self.name))
+
     def __repr__(self) -> str:
         kp = np.diag(self.posture_kp)
         return (
@@ -136,15 +173,16 @@ def contact_mode(contacts: Sequence[str]) -> str:
     raise InvalidGain("contacts", tuple(contacts), "gain presets exist for one or two feet")
 
 
-def _posture_vector(robot: Robot, table: Any, contacts: Sequence[str], key: str) -> np.ndarray:
+def _posture_vector(robot: Robot, source: Table, contacts: Sequence[str], key: str) -> np.ndarray:
     na = robot.na
-    if isinstance(table, int | float):
-        return np.full(na, float(table))
-    if not isinstance(table, Mapping):
-        arr = np.asarray(table, dtype=float)
+    if not isinstance(source.raw(key), Mapping):
+        arr = source.array(key)
+        if arr.ndim == 0:
+            return np.full(na, float(arr))
         if arr.shape != (na,):
-            raise InvalidGain(key, table, f"needs {na} values (one per actuated joint)")
+            raise InvalidGain(key, source.raw(key), f"needs {na} values (one per actuated joint)")
         return arr
+    table = source.table(key)
     groups = dict(robot.joint_groups)
     if len(contacts) == 1:
         stance = robot.contact_legs.get(contacts[0])
@@ -163,8 +201,8 @@ def _posture_vector(robot: Robot, table: Any, contacts: Sequence[str], key: str)
             joints = [group]
         else:
             raise ChoiceError(f"{key} group", group, [*groups, *index])
-        arr = np.asarray(value, dtype=float)
-        if arr.size not in (1, len(joints)):
+        arr = check_array(value, table, group)
+        if arr.ndim > 1 or arr.size not in (1, len(joints)):
             raise InvalidGain(
                 key, value, f"group {group!r} needs 1 or {len(joints)} values ({joints})"
             )
@@ -174,33 +212,47 @@ def _posture_vector(robot: Robot, table: Any, contacts: Sequence[str], key: str)
                 out[index[joint]] = val
     missing = [robot.actuated_joints[i] for i in np.flatnonzero(np.isnan(out))]
     if missing:
-        raise InvalidGain(key, dict(table), f"no value for joints {missing}")
+        raise InvalidGain(key, dict(table.data), f"no value for joints {missing}")
     return out
 
 
 def gains_from_table(
-    robot: Robot, table: Mapping[str, Any], contacts: Sequence[str], name: str = "custom"
+    robot: Robot,
+    table: Mapping[str, Any] | Table,
+    contacts: Sequence[str],
+    name: str = "custom",
 ) -> BalanceGains:
     """Build :class:`BalanceGains` from a preset table (the TOML layout above).
 
+    Args:
+        robot: The robot.
+        table: The preset: a mapping, or a :class:`~wbc.validation.Table` that knows its file.
+        contacts: The contacts in use (one or two).
+        name: Preset name.
+
     Raises:
-        ConfigError: A key of the table is missing.
+        ConfigError: A key of the table is missing, unknown, or of the wrong type (a string,
+            a boolean, a ragged matrix), naming the key (and the file, for a Table).
         InvalidGain: A gain has the wrong shape, sign or is not definite.
     """
     mode = contact_mode(contacts)
-    try:
-        mom = table["momentum"]
-        posture = table[mode]
-    except KeyError as err:
-        raise ConfigError(f"gain preset {name!r} has no {err} table") from err
-    try:
-        values = (mom["kp_linear"], mom["ki_linear"], mom["kp_angular"])
-        kp_table, kd_table = posture["posture_kp"], posture["posture_kd"]
-    except KeyError as err:
-        raise ConfigError(f"gain preset {name!r} misses the key {err}") from err
-    momentum = MomentumGains.from_values(*values, mom.get("ki_angular", 0.0))
-    kp = _posture_vector(robot, kp_table, contacts, "posture_kp")
-    kd = _posture_vector(robot, kd_table, contacts, "posture_kd")
+    source = table if isinstance(table, Table) else Table(table, path=("gains", name))
+    source.check_keys(("momentum", "one_foot", "two_feet"))
+    for required in ("momentum", mode):
+        if required not in source:
+            raise source.fail(required, f"gain preset {name!r} has no {required!r} table")
+    mom = source.table("momentum")
+    mom.check_keys(_MOMENTUM_KEYS, required=_MOMENTUM_KEYS[:3])
+    posture = source.table(mode)
+    posture.check_keys(_MODE_KEYS, required=_MODE_KEYS)
+    momentum = MomentumGains.from_values(
+        mom.array("kp_linear"),
+        mom.array("ki_linear"),
+        mom.array("kp_angular"),
+        mom.array("ki_angular", 0.0),
+    )
+    kp = _posture_vector(robot, posture, contacts, "posture_kp")
+    kd = _posture_vector(robot, posture, contacts, "posture_kd")
     return BalanceGains(
         momentum=momentum,
         posture_kp=_matrix("posture_kp", kp, robot.na, definite=True),
@@ -220,20 +272,28 @@ def preset_gains(robot: Robot, preset: str | None, contacts: Sequence[str]) -> B
         preset = str(robot.gain_presets.get("default", ""))
     if preset not in presets:
         raise ChoiceError("gains", str(preset), presets)
-    return gains_from_table(robot, presets[preset], contacts, name=preset)
+    registry_file = data_dir("robots") / f"{robot.name}.toml"
+    source = Table(
+        presets[preset],
+        file=str(registry_file) if registry_file.is_file() else "",
+        path=("gains", preset),
+    )
+    return gains_from_table(robot, source, contacts, name=preset)
 
 
 def load_gains(path: str | Path, robot: Robot, contacts: Sequence[str]) -> BalanceGains:
     """Read gains from a TOML file with a ``momentum`` table and mode tables.
 
     Raises:
-        ConfigError: The file cannot be read or parsed.
+        ConfigError: The file cannot be read, is not UTF-8 or not TOML, or a gain in it is
+            missing, of the wrong type, shape or sign: every error names the file and the key.
     """
+    doc = read_toml(path)
     try:
-        table = tomllib.loads(Path(path).read_text())
-    except (OSError, tomllib.TOMLDecodeError) as err:
-        raise ConfigError(str(err), where=str(path)) from err
-    return gains_from_table(robot, table, contacts, name=Path(path).stem)
+        return gains_from_table(robot, doc, contacts, name=Path(path).stem)
+    except (InvalidGain, ChoiceError) as err:
+        key = getattr(err, "name", "") if isinstance(err, InvalidGain) else err.option
+        raise ConfigError(str(err), where=str(path), key=str(key)) from err
 
 
 def resolve_gains(

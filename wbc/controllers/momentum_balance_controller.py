@@ -38,7 +38,7 @@ import pinocchio as pin
 
 from .. import kernels
 from ..constraints.contact_wrench import ContactWrenchConstraint
-from ..exceptions import ChoiceError, ConfigError, InvalidParameter
+from ..exceptions import ChoiceError, ConfigError, InvalidParameter, require_number
 from ..model.centroidal import CentroidalState, solve_spd
 from ..model.robot import Robot
 from ..qp.contact_wrench_qp import FAILED, OK, ContactWrenchQP
@@ -378,8 +378,11 @@ class MomentumBalanceController:
             v: Velocity ν, shape (nv,) (free-flyer twist in the base's LOCAL frame).
 
         Raises:
-            InvalidState: q or v of the wrong size or non-finite.
+            InvalidParameter: t is not a finite number.
+            InvalidState: q or v not numbers, of the wrong size or non-finite, or a base
+                quaternion that is not unit (see :meth:`Robot.check_state`).
         """
+        t = require_number("t", t)
         if self._kernel is not None:
             return self._compute_kernel(t, q, v)
         start = time.perf_counter()
@@ -510,6 +513,8 @@ class MomentumBalanceController:
         start = time.perf_counter()
         x_d, dx_d, ddx_d = self.com_reference.sample(t)
         kernel, out = self._kernel, self._kernel_out
+        if isinstance(q, np.ndarray) and q.shape == (self.robot.nq,):
+            self.robot.check_base_quaternion(q)  # the kernel checks sizes and finiteness only
         try:
             # sizes and finiteness of q, v are checked by the kernel (code BAD_STATE)
             code = kernel.compute(t, q, v, x_d, dx_d, ddx_d, out)

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConfigError, InvalidParameter
+from ..exceptions import ConfigError, InvalidParameter, require_number
 from ..model.robot import Robot
 
 SUFFIX = "_elastic"
@@ -151,8 +151,10 @@ class SeriesElasticController:
             v: Velocity of ``robot``, shape (nv,).
 
         Raises:
+            InvalidParameter: t is not a finite number.
             InvalidState: q or v of the wrong size or non-finite.
         """
+        t = require_number("t", t)
         q, v = self.robot.check_state(q, v)
         tau_rigid = self.controller.compute(t, *self._link_side(q, v))
         tau = tau_rigid[self._perm]

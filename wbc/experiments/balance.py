@@ -26,13 +26,24 @@ import pinocchio as pin
 from ..controllers.gains import BalanceGains, resolve_gains
 from ..controllers.momentum_balance_controller import LAWS, momentum_balance
 from ..controllers.series_elastic import SeriesElasticController
-from ..exceptions import ChoiceError, InvalidParameter, SimulationDiverged
+from ..exceptions import (
+    ChoiceError,
+    InvalidParameter,
+    SimulationDiverged,
+    require_number,
+    require_positive,
+    require_seed,
+)
 from ..model.loading import load_robot
 from ..model.robot import Robot
-from ..references.com_trajectories import Constant, Sinusoid
+from ..references.com_trajectories import FREQUENCY_RANGE, Constant, Sinusoid
 from ..simulation.run import progress_bar
 from ..simulation.simulator import Simulator
 
+#: Accepted control periods [s] of a balancing run.
+DT_RANGE = (1e-7, 1.0)
+#: Most control periods (duration / dt) of one run: its metrics are arrays of that length.
+MAX_TICKS = 10**7
 CONTACT_SETS = ("two-feet", "left-foot")
 SIMULATORS = ("rigid", "frictional")
 ELASTIC_LAWS = ("rigid-equivalent", "passive")
@@ -109,16 +120,41 @@ class BalanceSpec:
     posture_gain_scale: float = 1.0
 
     def __post_init__(self) -> None:
+        """Check every field (types, ranges); lists of 3 numbers become tuples.
+
+        Raises:
+            InvalidParameter: A number that is not a finite number (a bool or a string is
+                not one) or is out of range, a seed that is not an integer >= 0, a name that
+                is not a string, or more than :data:`MAX_TICKS` control periods.
+            ChoiceError: An option that is not one of its choices.
+        """
+        for name in ("robot", "push_frame"):
+            if not isinstance(getattr(self, name), str):
+                raise InvalidParameter(name, getattr(self, name), "must be a name (a string)")
+        for name in ("gains", "com_error_link"):
+            if getattr(self, name) is not None and not isinstance(getattr(self, name), str):
+                raise InvalidParameter(name, getattr(self, name), "must be None or a string")
+        for name, choices in (
+            ("contacts", CONTACT_SETS),
+            ("sim", SIMULATORS),
+            ("law", LAWS),
+            ("elastic_law", ELASTIC_LAWS),
+            ("axis", ("x", "y", "z")),
+        ):
+            value = getattr(self, name)
+            if not isinstance(value, str) or value not in choices:
+                raise ChoiceError(name, str(value), choices)
         for name in ("push_force", "com_error"):
             value = getattr(self, name)
-            try:
-                vec = tuple(float(x) for x in value)
-            except (TypeError, ValueError) as err:
-                raise InvalidParameter(name, value, "must be 3 numbers") from err
-            if len(vec) != 3 or not all(math.isfinite(x) for x in vec):
+            if isinstance(value, str) or not isinstance(value, list | tuple | np.ndarray):
+                raise InvalidParameter(name, value, "must be 3 numbers")
+            vec = tuple(require_number(name, x) for x in value)
+            if len(vec) != 3:
                 raise InvalidParameter(name, value, "must be 3 finite numbers")
             object.__setattr__(self, name, vec)  # lists (TOML, JSON) become hashable tuples
         for name, low, strict in (
+            ("amplitude", 0.0, False),
+            ("duration", 0.0, True),
             ("push_start", 0.0, False),
             ("push_duration", 0.0, True),
             ("mass_error", -1.0, True),
@@ -127,35 +163,26 @@ class BalanceSpec:
             ("momentum_gain_scale", 0.0, True),
             ("posture_gain_scale", 0.0, True),
         ):
-            value = getattr(self, name)
-            ok = (
-                isinstance(value, int | float)
-                and not isinstance(value, bool)
-                and math.isfinite(value)
-                and (value > low if strict else value >= low)
-            )
-            if not ok:
+            value = require_number(name, getattr(self, name))
+            if not (value > low if strict else value >= low):
                 raise InvalidParameter(
                     name, value, f"must be a finite number {'>' if strict else '>='} {low:g}"
                 )
-        if self.contacts not in CONTACT_SETS:
-            raise ChoiceError("contacts", self.contacts, CONTACT_SETS)
-        if self.sim not in SIMULATORS:
-            raise ChoiceError("sim", self.sim, SIMULATORS)
-        if self.law not in LAWS:
-            raise ChoiceError("law", self.law, LAWS)
-        if self.elastic_law not in ELASTIC_LAWS:
-            raise ChoiceError("elastic_law", self.elastic_law, ELASTIC_LAWS)
-        for name in ("amplitude", "frequency", "duration", "dt"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value)):
-                raise InvalidParameter(name, value, "must be a finite number")
-        if self.duration <= 0 or self.dt <= 0 or self.frequency <= 0 or self.amplitude < 0:
+        low, high = FREQUENCY_RANGE
+        if not low <= require_number("frequency", self.frequency) <= high:
             raise InvalidParameter(
-                "duration/dt/frequency/amplitude",
-                (self.duration, self.dt, self.frequency, self.amplitude),
-                "duration, dt and frequency must be > 0 and amplitude >= 0",
+                "frequency", self.frequency, f"must be in [{low:g}, {high:g}] Hz"
             )
+        low, high = DT_RANGE
+        if not low <= require_number("dt", self.dt) <= high:
+            raise InvalidParameter("dt", self.dt, f"must be in [{low:g}, {high:g}] s")
+        if self.duration / self.dt > MAX_TICKS:
+            raise InvalidParameter(
+                "duration", self.duration, f"at most {MAX_TICKS:g} control periods of dt"
+            )
+        require_seed("seed", self.seed)
+        if self.elastic_ankles is not None:
+            require_positive("elastic_ankles", self.elastic_ankles)
 
 
 @dataclass

@@ -9,16 +9,24 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConfigError, FrameNotFound, JointNotFound, ResourceNotFound
+from ..exceptions import (
+    ConfigError,
+    FrameNotFound,
+    InvalidParameter,
+    JointNotFound,
+    ResourceNotFound,
+)
 from . import elastic as elastic_mod
-from .registry import ContactSpec, robot_spec
+from .registry import ContactSpec, read_robot_spec, robot_spec
 from .robot import ContactSurface, ElasticJoint, Robot
 from .standing import compute_standing_configuration, preload_elastic_joints
+from .urdf_physics import check_link_inertias
 
 
 def load_robot(
-    name: str,
+    name: str | None = None,
     *,
+    path: str | Path | None = None,
     locked_joints: Iterable[str] = (),
     elastic: Sequence[Any] = (),
     geometry: bool = True,
@@ -28,6 +36,8 @@ def load_robot(
 
     Args:
         name: Registry name, e.g. ``"icub"`` or ``"talos"`` (see :func:`wbc.list_robots`).
+            A name is a registry key, never a file: a path is refused.
+        path: Instead of ``name``, a robot declaration file in the ``robots/*.toml`` format.
         locked_joints: Joints to lock at their standing value, on top of the declared ones.
         elastic: Elastic additions, e.g.
             ``[wbc.elastic.SeriesElastic("l_ankle_pitch", stiffness=5000.0)]`` or
@@ -42,14 +52,22 @@ def load_robot(
 
     Raises:
         RobotNotFound: Unknown name (the message lists the declared robots).
+        InvalidParameter: Both or neither of ``name`` and ``path``.
+        ConfigError: The declaration file is malformed; a link's mass or inertia is not
+            physical (see :mod:`wbc.model.urdf_physics`).
         JointNotFound: A locked joint or elastic addition names a joint not in the model.
         ResourceNotFound: The URDF or SRDF is missing.
     """
-    spec = robot_spec(name)
+    if (name is None) == (path is None):
+        raise InvalidParameter(
+            "name/path", (name, path), "give a registry name or a declaration file, not both"
+        )
+    spec = read_robot_spec(path) if path is not None else robot_spec(str(name))
     urdf_file = spec.urdf_path
     if not urdf_file.is_file():
         raise ResourceNotFound(urdf_file, f"declared by {spec.file}")
     xml = urdf_file.read_text()
+    check_link_inertias(xml, str(urdf_file))  # the file as declared, before any addition
     if elastic:
         xml = elastic_mod.add_elasticity(xml, elastic)
     srdf = spec.srdf_path
@@ -68,6 +86,7 @@ def load_robot(
         package_dirs=spec.package_dirs,
         geometry=geometry,
         preload_springs=preload_springs,
+        check_inertias=False,  # done above; additions come from wbc.model.elastic
         gain_presets=spec.gains,
         joint_groups=spec.joint_groups,
         contact_legs=spec.contact_legs,
@@ -89,6 +108,7 @@ def build_robot(
     package_dirs: Sequence[str] = (),
     geometry: bool = True,
     preload_springs: bool = False,
+    check_inertias: bool = True,
     gain_presets: Mapping[str, Any] | None = None,
     joint_groups: Mapping[str, Sequence[str]] | None = None,
     contact_legs: Mapping[str, str] | None = None,
@@ -116,6 +136,8 @@ def build_robot(
         preload_springs: Deflect the elastic joints of the standing configurations so that
             their springs carry the standing load (see
             :func:`wbc.model.standing.preload_elastic_joints`).
+        check_inertias: Check every link's mass and inertia first
+            (:func:`wbc.model.urdf_physics.check_link_inertias`).
         gain_presets: Gain presets declared for the robot.
         joint_groups: Named groups of joints used by the gain presets.
         contact_legs: The joint group carrying each contact.
@@ -123,9 +145,12 @@ def build_robot(
     Raises:
         JointNotFound: A locked joint is not in the model.
         FrameNotFound: A contact frame is not in the model.
-        ConfigError: The URDF cannot be parsed, has joints wbc does not support, or the
-            one-foot posture puts the swing foot into the ground.
+        ConfigError: The URDF cannot be parsed, has a link whose mass or inertia is not
+            physical (naming the link), has joints wbc does not support, or the one-foot
+            posture puts the swing foot into the ground.
     """
+    if check_inertias:
+        check_link_inertias(urdf, name)
     try:
         if floating_base:
             model = pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())

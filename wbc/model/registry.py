@@ -2,19 +2,13 @@
 
 from __future__ import annotations
 
-import math
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import ConfigError, RobotNotFound
+from ..exceptions import RobotNotFound
 from ..resources import data_dir, example_robot_data_dir
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on 3.10 only
-    import tomli as tomllib
+from ..validation import read_toml
 
 _ERD = "example-robot-data:"
 
@@ -97,7 +91,7 @@ class RobotSpec:
         return (str(data_dir("urdf")),)
 
 
-_KEYS = {
+_KEYS = (
     "name",
     "description",
     "urdf",
@@ -111,8 +105,8 @@ _KEYS = {
     "gains",
     "joint_groups",
     "contact_legs",
-}
-_CONTACT_KEYS = {"frame", "x", "y", "friction", "torsional_friction", "mesh"}
+)
+_CONTACT_KEYS = ("frame", "x", "y", "friction", "torsional_friction", "mesh")
 
 
 def list_robots() -> list[str]:
@@ -121,75 +115,77 @@ def list_robots() -> list[str]:
 
 
 def robot_spec(name: str) -> RobotSpec:
-    """Read the declaration of robot ``name``.
+    """Read the declaration of the registry robot ``name``.
+
+    A name is a registry key (``"icub"``), never a path: to read a declaration from a file
+    elsewhere, use :func:`read_robot_spec` (``load_robot(path=...)``, ``--robot-file``).
 
     Raises:
-        RobotNotFound: No ``robots/<name>.toml``; the message lists the declared robots.
-        ConfigError: The file is malformed or has an unknown key.
+        RobotNotFound: ``name`` is not a declared robot (a path is not one either); the
+            message lists the declared robots.
+        ConfigError: The file is malformed, has an unknown key or a value of the wrong type.
     """
-    path = data_dir("robots") / f"{name}.toml"
-    if not isinstance(name, str) or not path.is_file():
-        raise RobotNotFound(str(name), list_robots())
-    try:
-        raw = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(str(err), where=str(path)) from err
-    unknown = set(raw) - _KEYS
-    if unknown:
-        raise ConfigError(f"unknown keys {sorted(unknown)}; valid: {sorted(_KEYS)}", str(path))
+    names = list_robots()
+    if not isinstance(name, str) or name not in names:
+        raise RobotNotFound(str(name), names)
+    return read_robot_spec(data_dir("robots") / f"{name}.toml")
+
+
+def read_robot_spec(path: str | Path) -> RobotSpec:
+    """Read a robot declaration (the ``robots/*.toml`` format) from the file ``path``.
+
+    The declared ``urdf`` and ``srdf`` resolve as in the registry (``example-robot-data:``
+    or a file name in ``urdf/``). The robot's name is its ``name`` key, else the file's stem.
+
+    Raises:
+        ConfigError: Unreadable, not UTF-8, not TOML, an unknown or missing key, or a value
+            of the wrong type (naming the file, line and key).
+    """
+    doc = read_toml(path)
+    doc.check_keys(_KEYS, required=("urdf",))
     contacts = []
-    for cname, table in raw.get("contacts", {}).items():
-        bad = set(table) - _CONTACT_KEYS
-        if bad:
-            raise ConfigError(
-                f"contact {cname!r}: unknown keys {sorted(bad)}; valid: {sorted(_CONTACT_KEYS)}",
-                str(path),
+    declared = doc.table("contacts")
+    for cname in declared:
+        table = declared.table(cname)
+        table.check_keys(_CONTACT_KEYS, required=("x", "y", "friction"))
+        x = table.numbers("x", length=2)
+        y = table.numbers("y", length=2)
+        contacts.append(
+            ContactSpec(
+                name=cname,
+                frame=table.string("frame", cname),
+                x=(x[0], x[1]),
+                y=(y[0], y[1]),
+                friction=table.number("friction", low=0.0, strict=True),
+                torsional_friction=table.number("torsional_friction", 0.0, low=0.0),
+                mesh=table.string("mesh", ""),
             )
-        try:
-            contacts.append(
-                ContactSpec(
-                    name=cname,
-                    frame=str(table.get("frame", cname)),
-                    x=(float(table["x"][0]), float(table["x"][1])),
-                    y=(float(table["y"][0]), float(table["y"][1])),
-                    friction=float(table["friction"]),
-                    torsional_friction=float(table.get("torsional_friction", 0.0)),
-                    mesh=str(table.get("mesh", "")),
-                )
-            )
-        except (KeyError, IndexError, TypeError, ValueError) as err:
-            raise ConfigError(f"contact {cname!r}: {err!r}", str(path)) from err
-    if "one_foot_posture_deg" in raw and "swing_foot_lift" in raw:
-        raise ConfigError(
+        )
+    if "one_foot_posture_deg" in doc and "swing_foot_lift" in doc:
+        raise doc.fail(
+            "swing_foot_lift",
             "declare either one_foot_posture_deg (the swing foot goes where the posture puts "
             "it) or swing_foot_lift (both soles flat), not both",
-            str(path),
         )
-    try:
-        one_foot = {str(k): float(v) for k, v in raw.get("one_foot_posture_deg", {}).items()}
-    except (AttributeError, TypeError, ValueError) as err:
-        raise ConfigError(
-            f"one_foot_posture_deg: {err!r} (joint = angle [deg])", str(path)
-        ) from err
-    bad_angles = sorted(j for j, a in one_foot.items() if not math.isfinite(a))
-    if bad_angles:
-        raise ConfigError(f"one_foot_posture_deg: non-finite angles for {bad_angles}", str(path))
-    try:
-        return RobotSpec(
-            name=str(raw.get("name", name)),
-            description=str(raw.get("description", "")),
-            urdf=str(raw["urdf"]),
-            srdf=str(raw.get("srdf", "")),
-            standing_state=str(raw.get("standing_state", "")),
-            floating_base=bool(raw.get("floating_base", True)),
-            locked_joints=tuple(str(j) for j in raw.get("locked_joints", ())),
-            contacts=tuple(contacts),
-            swing_foot_lift=float(raw.get("swing_foot_lift", 0.03)),
-            one_foot_posture_deg=one_foot,
-            gains=dict(raw.get("gains", {})),
-            joint_groups={k: tuple(v) for k, v in raw.get("joint_groups", {}).items()},
-            contact_legs={str(k): str(v) for k, v in raw.get("contact_legs", {}).items()},
-            file=str(path),
-        )
-    except KeyError as err:
-        raise ConfigError(f"missing key {err}", str(path)) from err
+    posture = doc.table("one_foot_posture_deg")
+    one_foot = {joint: posture.number(joint) for joint in posture}
+    groups = doc.table("joint_groups")
+    legs = doc.table("contact_legs")
+    doc.table("gains")  # its content is checked by wbc.controllers.gains
+    path = Path(path)
+    return RobotSpec(
+        name=doc.string("name", path.stem),
+        description=doc.string("description", ""),
+        urdf=doc.string("urdf"),
+        srdf=doc.string("srdf", ""),
+        standing_state=doc.string("standing_state", ""),
+        floating_base=doc.boolean("floating_base", True),
+        locked_joints=doc.strings("locked_joints", ()),
+        contacts=tuple(contacts),
+        swing_foot_lift=doc.number("swing_foot_lift", 0.03, low=0.0),
+        one_foot_posture_deg=one_foot,
+        gains=dict(doc.raw("gains", {})),
+        joint_groups={k: groups.strings(k) for k in groups},
+        contact_legs={k: legs.string(k) for k in legs},
+        file=str(path),
+    )

@@ -12,9 +12,27 @@ import pinocchio as pin
 from ..exceptions import (
     ContactNotFound,
     FrameNotFound,
+    InvalidParameter,
     InvalidState,
     JointNotFound,
 )
+
+#: Largest accepted | ‖quat‖ − 1 | of the free-flyer's base quaternion (q[3:7]) in a state.
+#: ``pin.integrate`` keeps it within 1e-15 of 1; 1e-6 also lets in a quaternion written with
+#: 7 significant digits, and refuses a scaled one (×2) or a zero one, which Pinocchio would
+#: turn into a non-rotation (a wrong model of the robot, not an error).
+QUATERNION_TOLERANCE = 1e-6
+
+
+def _as_vector(name: str, value: Any) -> np.ndarray:
+    """``value`` as a flat float array, or InvalidState for text, booleans and objects."""
+    if isinstance(value, str | bytes | bool):
+        raise InvalidState(name, value, "must be an array of numbers")
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError, OverflowError) as err:
+        raise InvalidState(name, value, "must be an array of numbers") from err
+    return arr
 
 
 @dataclass(frozen=True)
@@ -167,7 +185,10 @@ class Robot:
 
         Raises:
             FrameNotFound: With the list of the model's frames.
+            InvalidParameter: ``name`` is not a string.
         """
+        if not isinstance(name, str):
+            raise InvalidParameter("frame", name, "must be a frame name (a string)")
         if not self.model.existFrame(name):
             raise FrameNotFound(name, [f.name for f in self.model.frames])
         return int(self.model.getFrameId(name))
@@ -177,7 +198,10 @@ class Robot:
 
         Raises:
             JointNotFound: With the list of the model's joints.
+            InvalidParameter: ``name`` is not a string.
         """
+        if not isinstance(name, str):
+            raise InvalidParameter("joint", name, "must be a joint name (a string)")
         if not self.model.existJointName(name):
             raise JointNotFound(name, list(self.model.names)[1:])
         return int(self.model.getJointId(name))
@@ -187,14 +211,23 @@ class Robot:
 
         Raises:
             ContactNotFound: With the list of declared contacts.
+            InvalidParameter: ``name`` is not a string.
         """
+        if not isinstance(name, str):
+            raise InvalidParameter("contact", name, "must be a contact name (a string)")
         try:
             return self.contacts[name]
         except KeyError:
             raise ContactNotFound(name, self.contacts) from None
 
     def contact_list(self, names: Sequence[str]) -> list[ContactSurface]:
-        """The declared contacts ``names``, in order (each checked as :meth:`contact`)."""
+        """The declared contacts ``names``, in order (each checked as :meth:`contact`).
+
+        Raises:
+            InvalidParameter: ``names`` is a string or not a sequence.
+        """
+        if isinstance(names, str) or not isinstance(names, Sequence):
+            raise InvalidParameter("contacts", names, "must be a list of contact names")
         return [self.contact(n) for n in names]
 
     def joint_positions(self, q: np.ndarray) -> np.ndarray:
@@ -210,19 +243,44 @@ class Robot:
             v: Velocity, shape (nv,); zeros when None.
 
         Raises:
-            InvalidState: Wrong size, NaN or inf.
+            InvalidState: Not numbers, wrong size, NaN or inf, or (floating base) a base
+                quaternion q[3:7] whose norm is further than :data:`QUATERNION_TOLERANCE`
+                from 1.
         """
-        q = np.asarray(q, dtype=float).reshape(-1)
+        q = _as_vector("q", q)
         if q.shape != (self.nq,):
             raise InvalidState("q", q.shape, f"must have shape ({self.nq},)")
         if not np.isfinite(q).all():
             raise InvalidState("q", q, "must be finite (no NaN or inf)")
-        v = np.zeros(self.nv) if v is None else np.asarray(v, dtype=float).reshape(-1)
+        self.check_base_quaternion(q)
+        v = np.zeros(self.nv) if v is None else _as_vector("v", v)
         if v.shape != (self.nv,):
             raise InvalidState("v", v.shape, f"must have shape ({self.nv},)")
         if not np.isfinite(v).all():
             raise InvalidState("v", v, "must be finite (no NaN or inf)")
         return q, v
+
+    def check_base_quaternion(self, q: np.ndarray) -> None:
+        """Refuse a floating-base configuration whose quaternion q[3:7] is not unit.
+
+        Args:
+            q: Configuration, shape (nq,) (a NaN passes here: :meth:`check_state` reports it).
+
+        Raises:
+            InvalidState: | ‖q[3:7]‖ − 1 | > :data:`QUATERNION_TOLERANCE` (a zero or scaled
+                quaternion).
+        """
+        if not self.floating_base:
+            return
+        quat = q[3:7]
+        norm = float(np.sqrt(quat @ quat))
+        if abs(norm - 1.0) > QUATERNION_TOLERANCE:
+            raise InvalidState(
+                "q[3:7]",
+                quat,
+                f"the base quaternion must have unit norm (within {QUATERNION_TOLERANCE:g}), "
+                f"got {norm:.6g}",
+            )
 
     # ---------------------------------------------------------------- physics
     def elastic_torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -13,15 +13,42 @@ from functools import cached_property
 
 import numpy as np
 
-from ..exceptions import ChoiceError, InvalidParameter, require_finite
+from ..exceptions import (
+    ChoiceError,
+    InvalidParameter,
+    require_finite,
+    require_number,
+    require_positive,
+)
 
 _AXES = {"x": 0, "y": 1, "z": 2}
+#: Accepted sinusoid frequencies [Hz]: outside, the period 1/f or the acceleration a (2π f)²
+#: leave the range where the closed loop's arithmetic means anything (and soon overflow).
+FREQUENCY_RANGE = (1e-9, 1e9)
+#: Shortest minimum-jerk transition [s]: its acceleration grows as 1/T² (and 1/T² overflows
+#: to a division by zero near T = 1e-154).
+MIN_DURATION = 1e-9
 
 
 def _axis_index(axis: str) -> int:
-    if axis not in _AXES:
-        raise ChoiceError("axis", axis, _AXES)
+    if not isinstance(axis, str) or axis not in _AXES:
+        raise ChoiceError("axis", str(axis), _AXES)
     return _AXES[axis]
+
+
+def _vector3(name: str, value: object) -> tuple[float, float, float]:
+    require_finite(name, value)
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.shape != (3,):
+        raise InvalidParameter(name, value, "must be 3 numbers [m]")
+    return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+def _duration(name: str, value: float) -> float:
+    x = require_positive(name, value)
+    if x < MIN_DURATION:
+        raise InvalidParameter(name, value, f"must be >= {MIN_DURATION:g} s")
+    return x
 
 
 @dataclass(frozen=True)
@@ -42,7 +69,11 @@ class ComReference:
         Args:
             t: Time [s].
             origin: Used when the reference has no ``origin`` of its own, shape (3,) [m].
+
+        Raises:
+            InvalidParameter: t is not a finite number; no 3-D origin.
         """
+        t = require_number("t", t)
         if self.origin is not None:
             base = self._origin_array
         else:
@@ -101,11 +132,16 @@ class Sinusoid(ComReference):
     ramp_periods: float = 1.0
 
     def __post_init__(self) -> None:
-        require_finite("amplitude", self.amplitude)
-        if not (math.isfinite(self.frequency) and self.frequency > 0):
-            raise InvalidParameter("frequency", self.frequency, "must be finite and > 0 [Hz]")
-        if not (math.isfinite(self.ramp_periods) and self.ramp_periods >= 0):
-            raise InvalidParameter("ramp_periods", self.ramp_periods, "must be >= 0")
+        object.__setattr__(self, "amplitude", require_number("amplitude", self.amplitude))
+        low, high = FREQUENCY_RANGE
+        frequency = require_positive("frequency", self.frequency)
+        if not low <= frequency <= high:
+            raise InvalidParameter(
+                "frequency", self.frequency, f"must be in [{low:g}, {high:g}] Hz"
+            )
+        object.__setattr__(self, "frequency", frequency)
+        ramp = require_positive("ramp_periods", self.ramp_periods, allow_zero=True)
+        object.__setattr__(self, "ramp_periods", ramp)
         _axis_index(self.axis)
 
     @property
@@ -140,11 +176,9 @@ class MinimumJerk(ComReference):
     duration: float = 1.0
 
     def __post_init__(self) -> None:
-        require_finite("displacement", self.displacement)
-        if not math.isfinite(self.start):
-            raise InvalidParameter("start", self.start, "must be finite [s]")
-        if not (math.isfinite(self.duration) and self.duration > 0):
-            raise InvalidParameter("duration", self.duration, "must be finite and > 0 [s]")
+        object.__setattr__(self, "displacement", _vector3("displacement", self.displacement))
+        object.__setattr__(self, "start", require_number("start", self.start))
+        object.__setattr__(self, "duration", _duration("duration", self.duration))
 
     def offset(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Offset along the displacement and its derivatives."""
@@ -167,13 +201,17 @@ class Steps(ComReference):
     duration: float = 0.5
 
     def __post_init__(self) -> None:
-        if len(self.displacements) != len(self.times):
+        try:
+            pairs = len(self.displacements) == len(self.times)
+        except TypeError as err:
+            raise InvalidParameter("times", self.times, "must be a list of times [s]") from err
+        if not pairs:
             raise InvalidParameter("times", self.times, "one start time per displacement")
-        require_finite("times", self.times)
-        for d in self.displacements:
-            require_finite("displacements", d)
-        if not (math.isfinite(self.duration) and self.duration > 0):
-            raise InvalidParameter("duration", self.duration, "must be finite and > 0 [s]")
+        times = tuple(require_number("times", t) for t in self.times)
+        object.__setattr__(self, "times", times)
+        steps = tuple(_vector3("displacements", d) for d in self.displacements)
+        object.__setattr__(self, "displacements", steps)
+        object.__setattr__(self, "duration", _duration("duration", self.duration))
         if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
             raise InvalidParameter("times", self.times, "must be strictly increasing")
 

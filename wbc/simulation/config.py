@@ -36,22 +36,12 @@ valid keys; errors in ``[constants]`` name the line of the file.
 
 from __future__ import annotations
 
-import math
-import re
-import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from ..exceptions import ConfigError
+from ..validation import Table, read_toml
 from .expressions import evaluate
 from .simulator import Simulator
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on 3.10 only
-    import tomli as tomllib
 
 TABLES = {
     "constants": None,
@@ -60,72 +50,22 @@ TABLES = {
     "initial_state": ("configuration", "velocity", "seed"),
     "push": ("frame", "force", "torque", "start", "duration"),
 }
-_HEADER = re.compile(r"^\s*\[\[?\s*([A-Za-z0-9_.\-]+)\s*\]\]?")
-_KEY = re.compile(r"^\s*([A-Za-z0-9_\-]+|\"[^\"]*\")\s*=")
+#: Largest ``substeps`` accepted (h = dt / substeps; more is a typo, not a simulation).
+MAX_SUBSTEPS = 10_000
 
 
-def _line_of(text: str, table: str, key: str) -> int | None:
-    """1-based line of ``key = ...`` inside ``[table]`` in TOML ``text`` (None if not found)."""
-    current = ""
-    for number, line in enumerate(text.splitlines(), start=1):
-        header = _HEADER.match(line)
-        if header:
-            current = header.group(1)
-            continue
-        match = _KEY.match(line)
-        if match and current == table and match.group(1).strip('"') == key:
-            return number
-    return None
-
-
-class _Context:
-    def __init__(self, path: Path, text: str, constants: dict[str, float]) -> None:
-        self.path = path
-        self.text = text
-        self.constants = constants
-
-    def where(self, table: str, key: str) -> str:
-        line = _line_of(self.text, table, key)
-        return f"{self.path}:{line}" if line else f"{self.path} [{table}] {key}"
-
-    def number(self, table: str, key: str, value: Any) -> float:
-        if isinstance(value, bool):
-            raise ConfigError(f"{key} must be a number, not {value!r}", self.where(table, key))
-        if isinstance(value, (int, float)):
-            return float(value)
-        if isinstance(value, str):
-            return evaluate(value, self.constants, self.where(table, key))
-        raise ConfigError(f"{key} must be a number or an expression", self.where(table, key))
-
-    def vector(self, table: str, key: str, value: Any) -> np.ndarray:
-        if not isinstance(value, list):
-            raise ConfigError(f"{key} must be a list of numbers", self.where(table, key))
-        return np.array([self.number(table, key, x) for x in value], dtype=float)
-
-
-def _check_keys(ctx: _Context, table: str, content: dict[str, Any]) -> None:
-    valid = TABLES[table] or ()
-    for key in content:
-        if key not in valid:
-            raise ConfigError(
-                f"unknown key {key!r} in [{table}]; valid keys: {list(valid)}",
-                ctx.where(table, key),
-            )
-
-
-def read_constants(path: Path, text: str, table: dict[str, Any]) -> dict[str, float]:
+def read_constants(table: Table) -> dict[str, float]:
     """Evaluate the ``[constants]`` table in order; each may use the ones before it."""
     constants: dict[str, float] = {}
-    ctx = _Context(path, text, constants)
-    for name, value in table.items():
+    for name in table:
         if name in ("pi", "e"):
-            raise ConfigError(
-                f"constant {name!r} cannot be redefined", ctx.where("constants", name)
-            )
-        constants[name] = ctx.number("constants", name, value)
-        if not math.isfinite(constants[name]):
-            raise ConfigError(f"constant {name!r} is not finite", ctx.where("constants", name))
+            raise table.fail(name, f"constant {name!r} cannot be redefined")
+        constants[name] = table.number(name, expression=_evaluator(constants))
     return constants
+
+
+def _evaluator(constants: dict[str, float]) -> Any:
+    return lambda text, where: evaluate(text, constants, where)
 
 
 def load_simulation(path: str | Path) -> Simulator:
@@ -138,89 +78,69 @@ def load_simulation(path: str | Path) -> Simulator:
         The simulator, reset to the described initial state, with its pushes added.
 
     Raises:
-        ConfigError: Unreadable TOML, unknown table or key, bad or unsafe expression (with
-            the file line), a missing robot name.
+        ConfigError: Unreadable or non-UTF-8 file, bad TOML, unknown table or key, a value
+            of the wrong type (a number where a list is expected, a non-integer or huge
+            ``substeps``, ...), bad or unsafe expression: each names the file, line and key.
         WbcError: The simulator's own errors for bad values (ChoiceError for an unknown
             contact model, InvalidParameter, RobotNotFound, FrameNotFound, ...).
     """
     from ..model.loading import load_robot
 
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as err:
-        raise ConfigError(f"cannot read the file: {err}", str(path)) from err
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"invalid TOML: {err}", str(path)) from err
+    doc = read_toml(path)
     for table in doc:
         if table not in TABLES:
-            raise ConfigError(f"unknown table [{table}]; valid tables: {list(TABLES)}", str(path))
-    constants = read_constants(path, text, doc.get("constants", {}))
-    ctx = _Context(path, text, constants)
-    for table in ("robot", "simulation", "initial_state"):
-        if not isinstance(doc.get(table, {}), dict):
-            raise ConfigError(f"[{table}] must be a table", str(path))
-        _check_keys(ctx, table, doc.get(table, {}))
-    pushes = doc.get("push", [])
-    if not isinstance(pushes, list):
-        raise ConfigError("push must be an array of tables: [[push]]", str(path))
-    for push in pushes:
-        _check_keys(ctx, "push", push)
-
-    robot_table = doc.get("robot", {})
+            raise doc.fail(table, f"unknown table [{table}]; valid tables: {list(TABLES)}")
+    constants = read_constants(doc.table("constants"))
+    expr = _evaluator(constants)
+    robot_table, sim_table, init = (
+        doc.table(name) for name in ("robot", "simulation", "initial_state")
+    )
+    pushes = doc.tables("push")
+    for table in (robot_table, sim_table, init, *pushes):
+        name = next(p for p in table.path if isinstance(p, str))
+        table.check_keys(TABLES[name] or ())
     if "name" not in robot_table:
-        raise ConfigError('[robot] needs a name, e.g. name = "icub"', str(path))
-    sim_table = doc.get("simulation", {})
-    init = doc.get("initial_state", {})
+        raise robot_table.fail("name", 'the robot needs a name, e.g. name = "icub"')
     robot = load_robot(
-        str(robot_table["name"]),
-        locked_joints=tuple(robot_table.get("locked_joints", ())),
+        robot_table.string("name"),
+        locked_joints=robot_table.strings("locked_joints", ()),
         geometry=False,
     )
     options: dict[str, Any] = {}
     for key in ("dt", "max_velocity"):
         if key in sim_table:
-            options[key] = ctx.number("simulation", key, sim_table[key])
+            options[key] = sim_table.number(key, low=0.0, strict=True, expression=expr)
     if "substeps" in sim_table:
-        substeps = ctx.number("simulation", "substeps", sim_table["substeps"])
-        if substeps != int(substeps):
-            raise ConfigError("substeps must be an integer", ctx.where("simulation", "substeps"))
-        options["substeps"] = int(substeps)
+        options["substeps"] = sim_table.integer(
+            "substeps", low=1, high=MAX_SUBSTEPS, expression=expr
+        )
     if "contact_model" in sim_table:
-        options["contact_model"] = str(sim_table["contact_model"])
+        options["contact_model"] = sim_table.string("contact_model")
     if "contacts" in sim_table:
-        options["contacts"] = tuple(str(c) for c in sim_table["contacts"])
+        options["contacts"] = sim_table.strings("contacts")
     if "gravity" in sim_table:
-        options["gravity"] = ctx.vector("simulation", "gravity", sim_table["gravity"])
-    configuration = init.get("configuration", "q0")
+        options["gravity"] = sim_table.numbers("gravity", length=3, expression=expr)
+    configuration = init.raw("configuration", "q0")
     if isinstance(configuration, str):
         if configuration not in ("q0", "q0_left_foot"):
-            raise ConfigError(
-                f"configuration {configuration!r}: use 'q0', 'q0_left_foot' or a list",
-                ctx.where("initial_state", "configuration"),
-            )
+            raise init.error("configuration", "'q0', 'q0_left_foot' or a list", configuration)
         q0 = getattr(robot, configuration)
         if q0 is None:
-            raise ConfigError(
-                f"robot {robot.name!r} has no {configuration}",
-                ctx.where("initial_state", "configuration"),
-            )
+            raise init.fail("configuration", f"robot {robot.name!r} has no {configuration}")
     else:
-        q0 = ctx.vector("initial_state", "configuration", configuration)
-    v0 = ctx.vector("initial_state", "velocity", init["velocity"]) if "velocity" in init else None
+        q0 = init.numbers("configuration", length=robot.nq, expression=expr)
+    v0 = init.numbers("velocity", length=robot.nv, expression=expr) if "velocity" in init else None
     sim = Simulator(robot, q0=q0, v0=v0, **options)
     if "seed" in init:
-        sim.reset(seed=int(ctx.number("initial_state", "seed", init["seed"])))
+        sim.reset(seed=init.integer("seed", low=0, expression=expr))
     for push in pushes:
-        if "frame" not in push or "force" not in push or "start" not in push:
-            raise ConfigError("[[push]] needs frame, force and start", str(path))
+        push.check_keys(TABLES["push"] or (), required=("frame", "force", "start"))
+        torque = push.numbers("torque", length=3, expression=expr) if "torque" in push else None
         sim.add_push(
-            str(push["frame"]),
-            ctx.vector("push", "force", push["force"]),
-            ctx.vector("push", "torque", push["torque"]) if "torque" in push else None,
-            ctx.number("push", "start", push["start"]),
-            ctx.number("push", "duration", push.get("duration", 0.1)),
+            push.string("frame"),
+            push.numbers("force", length=3, expression=expr),
+            torque,
+            push.number("start", low=0.0, expression=expr),
+            push.number("duration", 0.1, low=0.0, strict=True, expression=expr),
         )
     return sim

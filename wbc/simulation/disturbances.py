@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ..exceptions import InvalidParameter, require_positive
+from ..exceptions import InvalidParameter, require_finite, require_positive
 
 
 @dataclass(frozen=True)
@@ -61,11 +61,12 @@ def make_push(
     """
     vectors = []
     for name, value in (("force", force), ("torque", np.zeros(3) if torque is None else torque)):
+        if value is None or isinstance(value, str | bytes):
+            raise InvalidParameter(name, value, "must be 3 numbers")
+        require_finite(name, value)
         arr = np.asarray(value, dtype=float).reshape(-1)
         if arr.shape != (3,):
             raise InvalidParameter(name, value, "must have shape (3,)")
-        if not np.all(np.isfinite(arr)):
-            raise InvalidParameter(name, value, "must be finite (no NaN or inf)")
         vectors.append(arr)
     start = require_positive("start", start, allow_zero=True)
     duration = require_positive("duration", duration)

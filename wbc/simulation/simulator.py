@@ -32,7 +32,9 @@ from ..exceptions import (
     InvalidParameter,
     PathNotFound,
     SimulationDiverged,
+    require_finite,
     require_positive,
+    require_seed,
 )
 from ..model.robot import Robot
 from .contact_models import (
@@ -71,7 +73,8 @@ class Simulator:
             :attr:`backend` says which one is in use.
 
     Raises:
-        InvalidParameter: dt, substeps or max_velocity not positive, gravity not (3,) finite.
+        InvalidParameter: robot not a Robot; dt, substeps or max_velocity not positive numbers
+            (a bool is not a number), gravity not (3,) finite.
         ChoiceError: Unknown contact model or backend.
         ConfigError: backend="kernel" but the compiled kernels are not available.
         ContactNotFound: An unknown contact name.
@@ -96,6 +99,8 @@ class Simulator:
         clip_torques: bool = True,
         backend: str = "auto",
     ) -> None:
+        if not isinstance(robot, Robot):
+            raise InvalidParameter("robot", robot, "must be a wbc Robot (see wbc.load_robot)")
         self.robot = robot
         self.dt = require_positive("dt", dt)
         if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)):
@@ -113,8 +118,8 @@ class Simulator:
 
         declared = list(robot.contacts.values())
         self.contact_names: tuple[str, ...] = tuple(c.name for c in declared)
+        robot.contact_list(self.contact_names if contacts is None else contacts)  # checks names
         names = self.contact_names if contacts is None else tuple(contacts)
-        robot.contact_list(names)  # raises ContactNotFound
         self.active_contacts: tuple[str, ...] = () if contact_model == "none" else names
         active = [self.contact_names.index(n) for n in self.active_contacts]
 
@@ -125,8 +130,9 @@ class Simulator:
             armature[robot.elastic_v] += self.h * robot.damping + self.h**2 * robot.stiffness
             model.armature = armature
         if gravity is not None:
+            require_finite("gravity", gravity)
             g = np.asarray(gravity, dtype=float).reshape(-1)
-            if g.shape != (3,) or not np.all(np.isfinite(g)):
+            if g.shape != (3,):
                 raise InvalidParameter("gravity", gravity, "must be a finite vector of shape (3,)")
             model.gravity = pin.Motion(g, np.zeros(3))
         self.model = model
@@ -195,7 +201,11 @@ class Simulator:
             seed: If given, perturb the 1-DoF joint positions and velocities by uniform noise
                 of half-width :attr:`perturbation` (0.01 rad, 0.01 rad/s), reproducibly.
                 The rigid welds are re-targeted to the perturbed sole placements.
+
+        Raises:
+            InvalidParameter: ``seed`` is not None or an integer >= 0.
         """
+        seed = require_seed("seed", seed)
         q, v = self.q_init.copy(), self.v_init.copy()
         if seed is not None:
             rng = np.random.default_rng(seed)
@@ -387,7 +397,12 @@ class Simulator:
         """
         if u is None:
             return np.zeros(self.robot.na)
-        cmd = np.asarray(u, dtype=float).reshape(-1)
+        if isinstance(u, str | bytes | bool):
+            raise InvalidParameter("u", u, "must be an array of numbers [N·m]")
+        try:
+            cmd = np.asarray(u, dtype=float).reshape(-1)
+        except (TypeError, ValueError, OverflowError) as err:
+            raise InvalidParameter("u", u, "must be an array of numbers [N·m]") from err
         if cmd.shape != (self.robot.na,):
             raise InvalidParameter("u", u, f"must have shape ({self.robot.na},)")
         if not np.isfinite(cmd).all():

@@ -19,7 +19,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import ChoiceError, MissingDependency
+from ..exceptions import ChoiceError, ConfigError, MissingDependency
 from .spec import SweepSpec, resolve_parameters
 
 #: Columns that depend on the machine and its load, not on the physics.
@@ -108,6 +108,7 @@ def run_serial(
     *,
     progress: bool = False,
     function: Callable[[Mapping[str, Any]], dict[str, Any]] = run_point,
+    on_row: Callable[[dict[str, Any]], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Run the points one after the other in this process, in order.
 
@@ -115,11 +116,14 @@ def run_serial(
         points: From :meth:`SweepSpec.points`.
         progress: Show a tqdm bar (when tqdm is installed).
         function: The run function (default :func:`run_point`).
+        on_row: Called with each row as soon as it is complete (e.g. :meth:`CsvRows.write`).
     """
     bar = _bar(progress, len(points))
     rows = []
     for point in points:
         rows.append(function(point))
+        if on_row is not None:
+            on_row(rows[-1])
         if bar is not None:
             bar.update(1)
     if bar is not None:
@@ -137,6 +141,7 @@ def run_dask(
     processes: bool = True,
     progress: bool = False,
     function: Callable[[Mapping[str, Any]], dict[str, Any]] = run_point,
+    on_row: Callable[[dict[str, Any]], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Run the points on Dask distributed and return the rows in the points' order.
 
@@ -157,6 +162,7 @@ def run_dask(
         progress: Show a tqdm bar over completed runs.
         function: The run function (default :func:`run_point`; must be importable by the
             workers).
+        on_row: Called in this process with each row as it completes (completion order).
 
     Raises:
         MissingDependency: Dask distributed is not installed.
@@ -187,6 +193,8 @@ def run_dask(
                 rows[i] = future.result()
             except Exception as err:
                 rows[i] = _error_row(plain[i], err)
+            if on_row is not None:
+                on_row(rows[i])  # type: ignore[arg-type]
             if bar is not None:
                 bar.update(1)
             future.release()
@@ -249,10 +257,104 @@ def columns(rows: Iterable[Mapping[str, Any]]) -> list[str]:
     return list(seen)
 
 
+def row_columns(points: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The columns of the rows :func:`run_point` makes from ``points`` (all alike), in order."""
+    names = list(dict.fromkeys(k for p in points[:1] for k in p))
+    return [*names, "error", *METRIC_FIELDS]
+
+
+class CsvRows:
+    """A CSV that receives the rows of a sweep one by one, each flushed as it is written.
+
+    A sweep stopped at any moment (Ctrl-C, a kill, a crash) keeps every completed row; a
+    row cut short by the kill is dropped when the file is opened again with ``resume``.
+
+    Args:
+        path: The CSV file.
+        names: Its columns (:func:`row_columns`).
+        resume: Append to the rows already in ``path`` (see :func:`read_completed`);
+            otherwise start a new file.
+    """
+
+    def __init__(self, path: str | Path, names: Sequence[str], *, resume: bool = False) -> None:
+        self.path = Path(path)
+        self.names = list(names)
+        append = resume and self.path.is_file() and self.path.stat().st_size > 0
+        if append:
+            _drop_partial_line(self.path)
+        self._handle = self.path.open("a" if append else "w", newline="")
+        self._writer = csv.DictWriter(self._handle, fieldnames=self.names)
+        if not append:
+            self._writer.writeheader()
+            self._handle.flush()
+
+    def write(self, row: Mapping[str, Any]) -> None:
+        """Append one row and flush it to the operating system."""
+        self._writer.writerow({k: _text(row.get(k)) for k in self.names})
+        self._handle.flush()
+
+    def close(self) -> None:
+        """Close the file."""
+        self._handle.close()
+
+
+def _drop_partial_line(path: Path) -> None:
+    """Cut a last line without its line end (a row whose writing was killed)."""
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):
+        with path.open("r+b") as handle:
+            handle.truncate(data.rfind(b"\n") + 1)
+
+
+def read_completed(
+    path: str | Path, points: Sequence[Mapping[str, Any]]
+) -> dict[int, dict[str, Any]]:
+    """The rows of an interrupted sweep's CSV, by run index, checked against ``points``.
+
+    Raises:
+        ConfigError: The CSV's columns are not this sweep's, or a row's parameters differ
+            from its point's (the CSV belongs to another sweep).
+    """
+    path = Path(path)
+    names = row_columns(points)
+    if not path.is_file():
+        return {}
+    _drop_partial_line(path)
+    by_run = {int(p["run"]): p for p in points}
+    done: dict[int, dict[str, Any]] = {}
+    with path.open(newline="") as handle:
+        reader = csv.DictReader(handle)
+        if reader.fieldnames is None:
+            return {}
+        if list(reader.fieldnames) != names:
+            raise ConfigError(
+                f"its columns {list(reader.fieldnames)} are not this sweep's {names}: "
+                "it was written by another sweep",
+                str(path),
+            )
+        for number, raw in enumerate(reader, start=2):
+            point = by_run.get(_parse(raw["run"]))  # type: ignore[arg-type]
+            if point is None or any(raw[k] != _text(point[k]) for k in point):
+                raise ConfigError(
+                    f"row {raw['run']!r} does not match this sweep's point of that index",
+                    f"{path}:{number}",
+                )
+            done.setdefault(int(point["run"]), {k: _parse(v) for k, v in raw.items()})
+    return done
+
+
+def _text(value: Any) -> str:
+    """The CSV cell of a value, as :func:`write_table` writes it."""
+    cell = _cell(value)
+    return "" if cell is None else str(cell)
+
+
 def write_table(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
     """Write the rows as CSV, or as Parquet when ``path`` ends in ``.parquet`` (pyarrow).
 
-    Vector values (tuples, lists) are written as JSON text; None as an empty cell.
+    Vector values (tuples, lists) are written as JSON text; None as an empty cell. The file
+    is written next to ``path`` and then moved onto it, so that a stop while writing
+    never leaves half a table.
 
     Raises:
         MissingDependency: A ``.parquet`` path without pyarrow.
@@ -268,11 +370,13 @@ def write_table(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
             raise MissingDependency("pyarrow", "sweep") from err
         pq.write_table(pa.Table.from_pylist(flat), path)
         return path
-    with path.open("w", newline="") as handle:
+    partial = path.with_name(path.name + ".writing")
+    with partial.open("w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=names)
         writer.writeheader()
         for row in flat:
             writer.writerow({k: "" if v is None else v for k, v in row.items()})
+    os.replace(partial, path)
     return path
 
 

@@ -37,30 +37,38 @@ aliases of its vector fields: ``push_force_x|y|z`` [N], ``push_impulse_x|y|z`` [
 ``seed``, handy as a random integer). The number of runs is
 len(grid product) × n (n = 1 without ``[random]``).
 
-Only the names and the ranges are checked here, before anything is scheduled: an unknown
-parameter or an empty range raises :class:`~wbc.exceptions.ConfigError` naming it. The values
-of each run are checked when the run is built, inside the worker, so that one bad point
-becomes an error in its row and not the end of the sweep.
+The names, the ``[base]`` values, the ranges, the distributions and the plot are checked here,
+before anything is scheduled (also for ``--dry-run``), through :mod:`wbc.validation`: an
+unknown parameter, a non-number or non-finite bound, an empty range or a count above
+:data:`MAX_RUNS` raises :class:`~wbc.exceptions.ConfigError` naming the file, the table and
+the key. The values in ``[grid]`` lists and the random draws are checked when each run is
+built, inside the worker, so that one bad point becomes an error in its row and not the end of
+the sweep.
+
+Size: a sweep has at most :data:`MAX_RUNS` runs (10⁶: the points are held in memory). The
+command line asks for ``--yes`` above :data:`CONFIRM_RUNS` runs, after printing the estimated
+time.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..exceptions import ConfigError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from ..exceptions import (
+    ConfigError,
+    InvalidParameter,
+    WbcError,
+    require_number,
+    require_positive,
+)
+from ..validation import Table, check_integer, check_number, read_toml
 
 #: Scalar aliases of vector BalanceSpec fields: alias -> (field, component).
 VECTOR_ALIASES: dict[str, tuple[str, int]] = {
@@ -72,6 +80,11 @@ DISTRIBUTIONS = ("choice", "integers", "loguniform", "normal", "uniform")
 GRID_FORMS = ("linspace", "range")
 PLOT_KINDS = ("largest_bounded", "metric")
 TABLES = ("base", "grid", "plot", "random", "sweep")
+#: Largest number of runs a sweep may have (its points are held in memory).
+MAX_RUNS = 1_000_000
+#: Above this many runs, ``wbc sweep`` needs ``--yes`` (after showing the estimated time).
+CONFIRM_RUNS = 1_000
+_INT64 = 2**63 - 1
 
 
 def balance_fields() -> tuple[str, ...]:
@@ -163,131 +176,135 @@ def load_sweep(path: str | Path) -> SweepSpec:
     """Read and check a sweep TOML file.
 
     Raises:
-        ConfigError: Unreadable file, bad TOML, unknown table or parameter, empty range.
+        ConfigError: Unreadable or non-UTF-8 file, bad TOML, unknown table or parameter, a
+            value of the wrong type, an empty or too large range (naming file, line and key).
     """
-    try:
-        table = tomllib.loads(Path(path).read_text())
-    except (OSError, tomllib.TOMLDecodeError) as err:
-        raise ConfigError(str(err), where=str(path)) from err
-    try:
-        return parse_sweep(table)
-    except ConfigError as err:
-        raise ConfigError(str(err), where=str(path)) from err
+    return parse_sweep(read_toml(path))
 
 
-def parse_sweep(table: Mapping[str, Any]) -> SweepSpec:
+def parse_sweep(table: Mapping[str, Any] | Table) -> SweepSpec:
     """Check a sweep table (the TOML layout of the module docstring) and build the spec.
 
     Raises:
-        ConfigError: Unknown table or parameter (the message lists the valid ones), a range
-            that is empty, a malformed distribution, or a parameter both in grid and random.
+        ConfigError: Unknown table or parameter (the message lists the valid ones), a bound
+            that is not a finite number, a range that is empty or has more than
+            :data:`MAX_RUNS` values, a malformed distribution, a bad ``[base]`` value, or a
+            parameter both in grid and random.
     """
-    unknown = sorted(set(table) - set(TABLES))
-    if unknown:
-        raise ConfigError(f"unknown table(s) {unknown}; valid tables: {list(TABLES)}")
+    doc = table if isinstance(table, Table) else Table(table)
+    for name in doc:
+        if name not in TABLES:
+            raise doc.fail(name, f"unknown table [{name}]; valid tables: {list(TABLES)}")
     names = parameter_names()
-    base = dict(_table(table, "base"))
-    grid_in = _table(table, "grid")
-    random_in = dict(_table(table, "random"))
-    n = random_in.pop("n", 1 if not random_in else None)
-    seed = random_in.pop("seed", 0)
-    for section, keys in (("base", base), ("grid", grid_in), ("random", random_in)):
-        for key in keys:
-            if key not in names:
-                raise ConfigError(
-                    f"unknown parameter {key!r}; valid parameters: {sorted(names)}",
-                    where=f"[{section}]",
+    base_in, grid_in, random_in, meta = (doc.table(t) for t in ("base", "grid", "random", "sweep"))
+    for section in (base_in, grid_in, random_in):
+        for key in section:
+            if key not in names and not (section is random_in and key in ("n", "seed")):
+                raise section.fail(
+                    key, f"unknown parameter {key!r}; valid parameters: {sorted(names)}"
                 )
-    if random_in and n is None:
-        raise ConfigError("[random] needs n, the number of samples", where="[random].n")
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ConfigError(f"n={n!r} must be an integer >= 1 (empty range)", where="[random].n")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"seed={seed!r} must be an integer >= 0", where="[random].seed")
-    both = sorted(set(grid_in) & set(random_in))
+    distributions = [k for k in random_in if k not in ("n", "seed")]
+    if distributions and "n" not in random_in:
+        raise random_in.fail("n", "[random] needs n, the number of samples")
+    n = random_in.integer("n", 1, low=1, high=MAX_RUNS)
+    seed = random_in.integer("seed", 0, low=0, high=_INT64)
+    both = sorted(set(grid_in) & set(distributions))
     if both:
-        raise ConfigError(f"parameter(s) {both} are both in [grid] and [random]")
-    grid = {key: _grid_values(key, value) for key, value in grid_in.items()}
-    random = {key: _check_distribution(key, value) for key, value in random_in.items()}
-    meta = _table(table, "sweep")
+        raise grid_in.fail(both[0], f"parameter(s) {both} are both in [grid] and [random]")
+    base = dict(base_in.data)
+    _check_base(base_in)
+    grid = {key: _grid_values(grid_in, key) for key in grid_in}
+    random = {key: _check_distribution(random_in, key) for key in distributions}
+    runs = math.prod(len(v) for v in grid.values()) * n
+    if runs > MAX_RUNS:
+        raise doc.fail(None, f"{runs} runs: a sweep has at most {MAX_RUNS}")
+    meta.check_keys(("name", "description"))
     spec = SweepSpec(
         base=base,
         grid=grid,
         random=random,
-        n=int(n),
-        seed=int(seed),
-        name=str(meta.get("name", "sweep")),
-        description=str(meta.get("description", "")),
+        n=n,
+        seed=seed,
+        name=meta.string("name", "sweep"),
+        description=meta.string("description", ""),
     )
-    return _with_plot(spec, _table(table, "plot"))
+    return _with_plot(spec, doc.table("plot"))
 
 
-def _table(table: Mapping[str, Any], key: str) -> Mapping[str, Any]:
-    value = table.get(key, {})
-    if not isinstance(value, Mapping):
-        raise ConfigError(f"[{key}] must be a table, got {type(value).__name__}", where=key)
-    return value
+def _check_base(base: Table) -> None:
+    """The ``[base]`` values make a valid BalanceSpec (checked once, not in every run)."""
+    from ..experiments.balance import BalanceSpec
+
+    try:
+        BalanceSpec(**resolve_parameters(base.data))
+    except WbcError as err:
+        key = err.name if isinstance(err, InvalidParameter) else getattr(err, "option", None)
+        key = key if isinstance(key, str) and key in base else None
+        raise base.fail(key, str(err)) from err
+    except TypeError as err:  # a value of a type BalanceSpec cannot even compare
+        raise base.fail(None, f"a value of the wrong type: {err}") from err
 
 
-def _grid_values(key: str, value: Any) -> list[Any]:
-    where = f"[grid].{key}"
+def _grid_values(grid: Table, key: str) -> list[Any]:
+    value = grid.raw(key)
     if isinstance(value, Mapping):
         if len(value) != 1 or next(iter(value)) not in GRID_FORMS:
-            raise ConfigError(
-                f"a grid table must be one of {list(GRID_FORMS)}, got {dict(value)}", where
-            )
+            raise grid.error(key, f"a list or a one-key table, one of {list(GRID_FORMS)}", value)
         form, args = next(iter(value.items()))
-        if not (isinstance(args, Sequence) and len(args) == 3):
-            raise ConfigError(f"{form} needs 3 numbers, got {args!r}", where)
+        if not (isinstance(args, list) and len(args) == 3):
+            raise grid.error(key, f"{form} = [3 numbers]", args)
         if form == "linspace":
-            start, stop, count = args
-            if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-                raise ConfigError(f"linspace count {count!r} gives an empty range", where)
-            values = [float(x) for x in np.linspace(float(start), float(stop), count)]
+            start, stop = (check_number(a, grid, key) for a in args[:2])
+            count = check_integer(args[2], grid, key, low=1, high=MAX_RUNS)
+            values = [float(x) for x in np.linspace(start, stop, count)]
         else:
-            start, stop, step = (float(x) for x in args)
-            if step == 0 or not math.isfinite(step):
-                raise ConfigError(f"range step {step!r} must be finite and non-zero", where)
-            count = math.ceil((stop - start) / step - 1e-9)
+            start, stop, step = (check_number(a, grid, key) for a in args)
+            if step == 0:
+                raise grid.error(key, "a range step other than 0", args)
+            steps = (stop - start) / step
+            if not math.isfinite(steps) or steps > MAX_RUNS:
+                raise grid.error(key, f"a range of at most {MAX_RUNS} values", args)
+            count = math.ceil(steps - 1e-9)
             values = [start + i * step for i in range(max(count, 0))]
     elif isinstance(value, list):
         values = list(value)
     else:
-        raise ConfigError(
-            f"grid values must be a list or a linspace/range table: {value!r}", where
-        )
+        raise grid.error(key, "a list of values or a linspace/range table", value)
     if not values:
-        raise ConfigError(f"empty range for parameter {key!r}", where)
+        raise grid.fail(key, f"empty range for parameter {key!r}")
     return values
 
 
-def _check_distribution(key: str, value: Any) -> Mapping[str, Any]:
-    where = f"[random].{key}"
+def _check_distribution(random: Table, key: str) -> Mapping[str, Any]:
+    value = random.raw(key)
     if not (isinstance(value, Mapping) and len(value) == 1):
-        raise ConfigError(
-            f"a distribution is a one-key table, one of {list(DISTRIBUTIONS)}: {value!r}", where
-        )
+        raise random.error(key, f"a one-key table, one of {list(DISTRIBUTIONS)}", value)
     kind, args = next(iter(value.items()))
     if kind not in DISTRIBUTIONS:
-        raise ConfigError(
-            f"unknown distribution {kind!r}; choose one of {list(DISTRIBUTIONS)}", where
+        raise random.fail(
+            key, f"unknown distribution {kind!r}; choose one of {list(DISTRIBUTIONS)}"
         )
     if not isinstance(args, list) or not args:
-        raise ConfigError(f"empty range for parameter {key!r}: {kind} = {args!r}", where)
+        raise random.fail(key, f"empty range for parameter {key!r}: {kind} = {args!r}")
     if kind == "choice":
         return {kind: list(args)}
-    if len(args) != 2 or not all(
-        isinstance(a, int | float) and not isinstance(a, bool) for a in args
-    ):
-        raise ConfigError(f"{kind} needs 2 numbers, got {args!r}", where)
-    low, high = float(args[0]), float(args[1])
+    if len(args) != 2:
+        raise random.error(key, f"{kind} = [2 numbers]", args)
+    if kind == "integers":
+        first, last = (check_integer(a, random, key, low=-_INT64, high=_INT64) for a in args)
+        if not last > first:
+            raise random.fail(
+                key, f"empty range for parameter {key!r}: integers [{first}, {last})"
+            )
+        return {kind: [first, last]}
+    low, high = (check_number(a, random, key) for a in args)
     if kind == "normal":
         if high < 0:
-            raise ConfigError(f"normal std {high} must be >= 0", where)
-    elif kind == "integers" and not high > low:
-        raise ConfigError(f"empty range for parameter {key!r}: integers [{low}, {high})", where)
+            raise random.fail(key, f"normal std {high} must be >= 0")
     elif high < low or (kind == "loguniform" and low <= 0):
-        raise ConfigError(f"empty range for parameter {key!r}: {kind} = {args!r}", where)
+        raise random.fail(key, f"empty range for parameter {key!r}: {kind} = {args!r}")
+    elif kind == "uniform" and not math.isfinite(high - low):
+        raise random.error(key, "uniform bounds less than 1.8e308 apart", args)
     return {kind: [args[0], args[1]]}
 
 
@@ -307,31 +324,26 @@ def _draw(rng: np.random.Generator, key: str, dist: Mapping[str, Any], n: int) -
     return [float(x) for x in values]
 
 
-def _with_plot(spec: SweepSpec, table: Mapping[str, Any]) -> SweepSpec:
+def _with_plot(spec: SweepSpec, table: Table) -> SweepSpec:
     from dataclasses import replace
 
-    allowed = {"kind", "x", "y", "param", "by"}
-    extra = sorted(set(table) - allowed)
-    if extra:
-        raise ConfigError(f"unknown key(s) {extra}; valid keys: {sorted(allowed)}", "[plot]")
-    kind = table.get("kind", "metric")
-    if kind not in PLOT_KINDS:
-        raise ConfigError(f"kind={kind!r}; choose one of {list(PLOT_KINDS)}", "[plot].kind")
+    table.check_keys(("kind", "x", "y", "param", "by"))
+    kind = table.string("kind", "metric", choices=PLOT_KINDS)
     swept = spec.swept
-    by = table.get("by", [])
-    by = (by,) if isinstance(by, str) else tuple(by)
-    x = table.get("x", swept[0] if swept else None)
-    param = table.get("param")
+    by_value = table.raw("by", [])
+    by = (table.string("by"),) if isinstance(by_value, str) else table.strings("by", ())
+    x = table.string("x", swept[0] if swept else "") or None
+    param = table.string("param", "") or None
     if kind == "largest_bounded" and param is None:
-        raise ConfigError("largest_bounded needs param", "[plot].param")
+        raise table.fail("param", "largest_bounded needs param")
     for key, value in (("x", x), ("param", param), *(("by", b) for b in by)):
         if value is not None and value not in swept:
-            raise ConfigError(
-                f"{key}={value!r} is not a swept parameter; swept: {list(swept)}", f"[plot].{key}"
+            raise table.fail(
+                key, f"{key}={value!r} is not a swept parameter; swept: {list(swept)}"
             )
     return replace(
         spec,
-        plot=PlotSpec(kind=kind, x=x, y=str(table.get("y", "com_max_m")), param=param, by=by),
+        plot=PlotSpec(kind=kind, x=x, y=table.string("y", "com_max_m"), param=param, by=by),
     )
 
 
@@ -340,10 +352,12 @@ def resolve_parameters(point: Mapping[str, Any]) -> dict[str, Any]:
 
     ``push_impulse_*`` [N·s] becomes a force impulse / push_duration [N]; ``*_x|y|z``
     components override the matching entries of the vector field; ``seed_run`` sets ``seed``.
-    The values are not checked here (BalanceSpec does it).
+    The values are not checked here (BalanceSpec does it), except the push impulse and
+    duration that are divided here.
 
     Raises:
         ConfigError: An unknown parameter name.
+        InvalidParameter: A push impulse or duration that is not a number.
     """
     from ..experiments.balance import BalanceSpec
 
@@ -363,10 +377,12 @@ def resolve_parameters(point: Mapping[str, Any]) -> dict[str, Any]:
         else:
             kwargs[key] = value
     if "push_impulse" in components:
-        duration = kwargs.get("push_duration", BalanceSpec.push_duration)
+        duration = require_positive(
+            "push_duration", kwargs.get("push_duration", BalanceSpec.push_duration)
+        )
         force = components.setdefault("push_force", {})
         for i, impulse in components.pop("push_impulse").items():
-            force[i] = float(impulse) / float(duration)
+            force[i] = require_number(f"push_impulse_{'xyz'[i]}", impulse) / duration
     for vec, comps in components.items():
         current = list(kwargs.get(vec, getattr(BalanceSpec, vec)))
         for i, value in comps.items():
