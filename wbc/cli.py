@@ -13,14 +13,29 @@ import numpy as np
 
 from .exceptions import WbcError
 
+ROBOT_HELP = "registry name (see `wbc info`); a name, never a path: use --robot-file"
+ROBOT_FILE_HELP = "a robot declaration file in the robots/*.toml format (instead of --robot)"
+
 
 def _cmd_info(args: argparse.Namespace) -> int:
     from .model import list_robots, load_robot
 
+    if args.robot_file:
+        print(load_robot(path=args.robot_file, geometry=False).summary())
+        return 0
     names = list_robots() if args.robot == "all" else [args.robot]
     for name in names:
         print(load_robot(name, geometry=False).summary())
     return 0
+
+
+def _load(args: argparse.Namespace) -> Any:
+    """The robot of ``--robot NAME`` (a registry key) or ``--robot-file FILE``."""
+    from .model import load_robot
+
+    if args.robot_file:
+        return load_robot(path=args.robot_file, geometry=False)
+    return load_robot(args.robot, geometry=False)
 
 
 def _check_outputs(args: argparse.Namespace, *names: str) -> None:
@@ -51,6 +66,7 @@ def _cmd_balance(args: argparse.Namespace) -> int:
     _check_outputs(args, "json", "plot", "record")
     spec = BalanceSpec(
         robot=args.robot,
+        robot_file=args.robot_file,
         contacts=args.contacts,
         law=args.law,
         gains=args.gains,
@@ -108,7 +124,10 @@ def _cmd_balance(args: argparse.Namespace) -> int:
 def _print_summary(result: Any) -> None:
     spec = result.spec
     rows = [
-        ("robot / contacts / law", f"{spec['robot']} / {spec['contacts']} / {spec['law']}"),
+        (
+            "robot / contacts / law",
+            f"{spec['robot_file'] or spec['robot']} / {spec['contacts']} / {spec['law']}",
+        ),
         ("simulator", f"{spec['sim']}, {result.duration_s:.2f} s simulated"),
         (
             "CoM reference",
@@ -137,17 +156,16 @@ def _print_summary(result: Any) -> None:
 def _cmd_stability(args: argparse.Namespace) -> int:
     from .analysis.linearization import linearize, linearize_analytic
     from .controllers import momentum_balance
-    from .model import load_robot
 
     _check_outputs(args, "json")
-    robot = load_robot(args.robot, geometry=False)
+    robot = _load(args)
     names = list(robot.contacts)
     contacts = tuple(names) if args.contacts == "two-feet" else (names[0],)
     controller = momentum_balance(robot, contacts, law=args.law, gains=args.gains)
     lin = linearize_analytic(controller) if args.method == "analytic" else linearize(controller)
     ev = lin.eigenvalues
     print(
-        f"{args.robot} {args.contacts} law={args.law} gains={controller.gains.name}: "
+        f"{robot.name} {args.contacts} law={args.law} gains={controller.gains.name}: "
         f"{lin.n_states} states, max real part {lin.max_real:+.4g} 1/s "
         f"({'stable' if lin.max_real < -1e-6 else 'not asymptotically stable'}), "
         f"{lin.elapsed:.2f} s"
@@ -161,7 +179,7 @@ def _cmd_stability(args: argparse.Namespace) -> int:
                 "eigenvalues": [[float(e.real), float(e.imag)] for e in ev],
                 "max_real": lin.max_real,
                 "n_states": lin.n_states,
-                "robot": args.robot,
+                "robot": robot.name,
                 "contacts": args.contacts,
                 "law": args.law,
                 "gains": controller.gains.name,
@@ -193,10 +211,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     info = sub.add_parser("info", help="print a robot's summary")
     info.add_argument("robot", nargs="?", default="all", help="robot name, or 'all'")
+    info.add_argument("--robot-file", default=None, help=ROBOT_FILE_HELP)
     info.set_defaults(func=_cmd_info)
 
     bal = sub.add_parser("balance", help="momentum-based balancing in the embedded simulator")
-    bal.add_argument("--robot", default="icub")
+    bal.add_argument("--robot", default="icub", help=ROBOT_HELP)
+    bal.add_argument("--robot-file", default=None, help=ROBOT_FILE_HELP)
     bal.add_argument("--contacts", choices=CONTACT_SETS, default="two-feet")
     bal.add_argument("--law", choices=LAWS, default="default")
     bal.add_argument("--gains", default=None, help="preset name or TOML file")
@@ -224,7 +244,8 @@ def build_parser() -> argparse.ArgumentParser:
     bal.set_defaults(func=_cmd_balance)
 
     stab = sub.add_parser("stability", help="eigenvalues of the linearized closed loop")
-    stab.add_argument("--robot", default="icub")
+    stab.add_argument("--robot", default="icub", help=ROBOT_HELP)
+    stab.add_argument("--robot-file", default=None, help=ROBOT_FILE_HELP)
     stab.add_argument("--contacts", choices=CONTACT_SETS, default="left-foot")
     stab.add_argument("--law", choices=LAWS, default="default")
     stab.add_argument("--gains", default=None, help="preset name or TOML file")
@@ -254,8 +275,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
-    except WbcError as err:
-        print(f"wbc: error: {err}", file=sys.stderr)
+    except WbcError as err:  # bad input: one line, no traceback
+        print(f"wbc: error: {' '.join(str(err).split())}", file=sys.stderr)
         return 2
 
 

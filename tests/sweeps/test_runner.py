@@ -1,10 +1,13 @@
 import json
 import math
+import os
+import signal
 import subprocess
 import sys
 
 import pytest
 
+from wbc.cli import main
 from wbc.exceptions import ChoiceError, ConfigError
 from wbc.sweeps import (
     METRIC_FIELDS,
@@ -208,3 +211,116 @@ def test_cli_serial_run_writes_table_and_plot(tmp_path, capsys):
     assert "1 raised" in capsys.readouterr().out
     args = _parser().parse_args(["sweep", str(path), "--dry-run"])
     assert args.func(args) == 0
+
+
+# ---------------------------------------------------------------- stop and resume
+RESUME_SPEC = (
+    "[base]\nduration = 0.05\namplitude = 0.01\nfrequency = 1.0\nseed = 1\n"
+    '[grid]\nlaw = ["default", "classical"]\nnoise_q = [0.0, 1e-3]\n'
+)
+
+KILLER = """
+import os, signal, sys
+import wbc.sweeps.runner as runner
+from wbc.cli import main
+
+serial = runner.run_serial
+
+def run_or_die(point):
+    if point["run"] == 2:  # a hard kill in the middle: no cleanup, no finally
+        os.kill(os.getpid(), signal.SIGKILL)
+    return runner.run_point(point)
+
+runner.run_serial = lambda points, **kw: serial(points, **{**kw, "function": run_or_die})
+main(["sweep", sys.argv[1], "--serial", "--no-progress", "--out", sys.argv[2]])
+"""
+
+
+def test_a_killed_sweep_keeps_its_rows_and_resumes_to_the_uninterrupted_table(
+    tmp_path, monkeypatch, pytestconfig
+):
+    """A sweep SIGKILLed during run 2 keeps runs 0 and 1; --resume runs only 2 and 3.
+
+    The merged table equals an uninterrupted run's: same rows, parameters, verdicts and
+    counts exactly, float metrics to RTOL (two identical runs agree to round-off only, see
+    RTOL above), timing columns excluded.
+    """
+    spec = tmp_path / "s.toml"
+    spec.write_text(RESUME_SPEC)
+    out = tmp_path / "resumed.csv"
+    env = {**os.environ, "PYTHONPATH": str(pytestconfig.rootpath)}
+    killed = subprocess.run(
+        [sys.executable, "-c", KILLER, str(spec), str(out)], env=env, capture_output=True
+    )
+    assert killed.returncode == -signal.SIGKILL, killed.stderr.decode()[-2000:]
+    assert [r["run"] for r in read_table(out)] == [0, 1]
+    with out.open("a") as handle:  # a row cut short by a kill while it was written
+        handle.write("2,default,0.")
+
+    ran = []
+    serial = runner.run_serial
+
+    def spy(points, **kwargs):
+        ran.extend(p["run"] for p in points)
+        return serial(points, **kwargs)
+
+    monkeypatch.setattr(runner, "run_serial", spy)
+    argv = ["sweep", str(spec), "--serial", "--no-progress", "--out"]
+    assert main([*argv, str(out), "--resume"]) == 0
+    assert ran == [2, 3]
+    reference = tmp_path / "reference.csv"
+    assert main([*argv, str(reference)]) == 0
+    assert_same_rows(read_table(out), read_table(reference))
+
+
+def test_resume_refuses_the_table_of_another_sweep(tmp_path, capsys):
+    spec = tmp_path / "s.toml"
+    spec.write_text(RESUME_SPEC)
+    out = tmp_path / "other.csv"
+    out.write_text("run,law,error\n0,default,\n")
+    assert main(["sweep", str(spec), "--serial", "--out", str(out), "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "another sweep" in err and str(out) in err
+    text = RESUME_SPEC.replace('"classical"', '"lemma2"')
+    spec.write_text(text.replace("noise_q = [0.0, 1e-3]", "noise_q = [0.0]"))
+    good = tmp_path / "good.csv"
+    write_table(
+        [
+            {**p, "error": "", **dict.fromkeys(METRIC_FIELDS)}
+            for p in parse_sweep(
+                {
+                    "grid": {"law": ["default", "classical"], "noise_q": [0.0]},
+                    "base": {"duration": 0.05, "amplitude": 0.01, "frequency": 1.0, "seed": 1},
+                }
+            ).points()
+        ],
+        good,
+    )
+    assert main(["sweep", str(spec), "--serial", "--out", str(good), "--resume"]) == 2
+    assert "does not match" in capsys.readouterr().err
+
+
+def test_a_large_sweep_needs_yes_and_shows_the_estimate_first(tmp_path, monkeypatch, capsys):
+    from wbc.sweeps.spec import CONFIRM_RUNS
+
+    spec = tmp_path / "big.toml"
+    count = CONFIRM_RUNS + 1
+    spec.write_text(
+        f"[base]\nduration = 2.0\n[grid]\namplitude = {{ linspace = [0, 0.01, {count}] }}\n"
+    )
+    started = []
+    monkeypatch.setattr(
+        runner, "run_serial", lambda points, **kw: started.append(len(points)) or []
+    )
+    assert main(["sweep", str(spec), "--serial"]) == 2
+    captured = capsys.readouterr()
+    assert f"{count} runs" in captured.out and "estimated time" in captured.out
+    assert "--yes" in captured.err and captured.err.count("\n") == 1
+    assert started == []
+    # the estimate: count × (2 s simulated / real-time factor 1 + 0.2 s set-up), in minutes
+    minutes = round(count * (2.0 / sweep_cli.ESTIMATED_RTF + sweep_cli.SETUP_S) / 60)
+    assert f"≈ {minutes} min" in captured.out
+    assert main(["sweep", str(spec), "--serial", "--dry-run"]) == 0
+    assert started == []
+    assert main(["sweep", str(spec), "--serial", "--yes"]) == 0
+    assert started == [count]

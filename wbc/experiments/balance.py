@@ -54,7 +54,9 @@ class BalanceSpec:
     """A balancing experiment.
 
     Attributes:
-        robot: Registry name.
+        robot: Registry name (a registry key, never a path: see ``robot_file``).
+        robot_file: A robot declaration file (``robots/*.toml`` format) to use instead of
+            the registry robot ``robot``; None: the registry's.
         contacts: ``"two-feet"`` or ``"left-foot"``.
         law: ``"default"``, ``"classical"`` or ``"lemma2"``.
         gains: Gain preset name or TOML path; None for the robot's default.
@@ -95,6 +97,7 @@ class BalanceSpec:
     """
 
     robot: str = "icub"
+    robot_file: str | None = None
     contacts: str = "two-feet"
     law: str = "default"
     gains: str | None = None
@@ -131,7 +134,7 @@ class BalanceSpec:
         for name in ("robot", "push_frame"):
             if not isinstance(getattr(self, name), str):
                 raise InvalidParameter(name, getattr(self, name), "must be a name (a string)")
-        for name in ("gains", "com_error_link"):
+        for name in ("gains", "com_error_link", "robot_file"):
             if getattr(self, name) is not None and not isinstance(getattr(self, name), str):
                 raise InvalidParameter(name, getattr(self, name), "must be None or a string")
         for name, choices in (
@@ -234,17 +237,29 @@ def _contacts(robot: Robot, which: str) -> tuple[str, ...]:
     return tuple(names) if which == "two-feet" else (names[0],)
 
 
+def load_spec_robot(spec: BalanceSpec, **options: Any) -> Robot:
+    """The spec's rigid robot: the registry's ``robot``, or the declaration ``robot_file``.
+
+    Args:
+        spec: The experiment.
+        **options: For :func:`wbc.load_robot` (``geometry``, ``elastic``, ...).
+    """
+    if spec.robot_file is not None:
+        return load_robot(path=spec.robot_file, **options)
+    return load_robot(spec.robot, **options)
+
+
 def build_robot_for(spec: BalanceSpec, geometry: bool = False) -> Robot:
     """Load the spec's robot, with series-elastic ankles when asked."""
     if spec.elastic_ankles is None:
-        return load_robot(spec.robot, geometry=geometry)
+        return load_spec_robot(spec, geometry=geometry)
     from ..model.elastic import SeriesElastic
 
-    joints = [j for j in load_robot(spec.robot, geometry=False).actuated_joints if "ankle" in j]
+    joints = [j for j in load_spec_robot(spec, geometry=False).actuated_joints if "ankle" in j]
     pitch = [j for j in joints if "pitch" in j] or joints[:2]
     k = float(spec.elastic_ankles)
     additions = [SeriesElastic(j, stiffness=k, damping=0.02 * math.sqrt(k)) for j in pitch]
-    return load_robot(spec.robot, elastic=additions, geometry=geometry)
+    return load_spec_robot(spec, elastic=additions, geometry=geometry)
 
 
 def _heaviest_body(model: pin.Model) -> int:
@@ -335,7 +350,7 @@ def run_balance(
     contacts = _contacts(robot, spec.contacts)
     steered = spec.elastic_ankles is not None and spec.elastic_law == "rigid-equivalent"
     # the rigid-equivalent law controls the rigid robot (the link side, exactly: massless rotors)
-    modelled = load_robot(spec.robot, geometry=False) if steered else robot
+    modelled = load_spec_robot(spec, geometry=False) if steered else robot
     believed = controller_robot_for(spec, modelled)
     noisy = spec.noise_q > 0 or spec.noise_v > 0
     measured_true = believed is modelled and not noisy

@@ -333,7 +333,7 @@ def read_completed(
                 str(path),
             )
         for number, raw in enumerate(reader, start=2):
-            point = by_run.get(_parse(raw["run"]))  # type: ignore[arg-type]
+            point = by_run.get(_parse(raw["run"]))
             if point is None or any(raw[k] != _text(point[k]) for k in point):
                 raise ConfigError(
                     f"row {raw['run']!r} does not match this sweep's point of that index",
