@@ -92,3 +92,73 @@ def test_unwritable_output_fails_before_the_run(tmp_path, capsys, monkeypatch):
 def test_unknown_law_is_rejected_by_argparse():
     with pytest.raises(SystemExit):
         main(["balance", "--law", "magic"])
+
+
+# ---------------------------------------------------------------- every class: exit 2, one line
+BAD_FILES = {
+    "gains-type.toml": '[momentum]\nkp_linear = "fast"\nki_linear = 1\nkp_angular = 1\n'
+    "[two_feet]\nposture_kp = 1\nposture_kd = 1\n",
+    "gains-ragged.toml": "[momentum]\nkp_linear = [[1, 0], [0]]\nki_linear = 1\nkp_angular = 1\n"
+    "[two_feet]\nposture_kp = 1\nposture_kd = 1\n",
+    "gains-table.toml": "momentum = 5\n[two_feet]\nposture_kp = 1\nposture_kd = 1\n",
+    "sweep-nan.toml": "[grid]\namplitude = { range = [0, nan, 0.01] }\n",
+    "sweep-linspace.toml": '[grid]\namplitude = { linspace = ["a", 0.03, 3] }\n',
+    "sweep-count.toml": "[grid]\namplitude = { linspace = [0, 0.03, 1000000000000] }\n",
+    "sweep-by.toml": "[grid]\namplitude = [0.01]\n[plot]\nby = 5\n",
+    "sweep-integers.toml": "[random]\nn = 2\nseed_run = { integers = [0, 1e30] }\n",
+    "robot-bad.toml": 'name = "x"\nurdf = "x.urdf"\nfloating_base = "yes"\n',
+}
+
+
+@pytest.mark.parametrize(
+    ("argv", "named"),
+    [
+        (["balance", "--gains", "@gains-type.toml"], "kp_linear"),
+        (["balance", "--gains", "@gains-ragged.toml"], "kp_linear"),
+        (["balance", "--gains", "@gains-table.toml"], "momentum"),
+        (["balance", "--gains", "@latin1.toml"], "UTF-8"),
+        (["stability", "--contacts", "two-feet", "--gains", "@gains-type.toml"], "kp_linear"),
+        (["sweep", "@sweep-nan.toml", "--dry-run"], "amplitude"),
+        (["sweep", "@sweep-linspace.toml", "--dry-run"], "amplitude"),
+        (["sweep", "@sweep-count.toml", "--dry-run"], "amplitude"),
+        (["sweep", "@sweep-by.toml", "--dry-run"], "by"),
+        (["sweep", "@sweep-integers.toml"], "seed_run"),
+        (["balance", "--elastic-ankles", "-5"], "elastic_ankles"),
+        (["balance", "--frequency", "1e-308"], "frequency"),
+        (["balance", "--seed", "-1"], "seed"),
+        (["balance", "--amplitude", "nan"], "amplitude"),
+        (["balance", "--duration", "inf"], "duration"),
+        (["balance", "--robot", "../robots/icub"], "unknown robot"),
+        (["info", "../robots/icub"], "unknown robot"),
+        (["stability", "--robot", "robots/icub.toml"], "unknown robot"),
+        (["info", "--robot-file", "@robot-bad.toml"], "floating_base"),
+        (["balance", "--robot-file", "@robot-bad.toml"], "floating_base"),
+        (["balance", "--json", "@missing-dir/out.json"], "cannot write"),
+        (["stability", "--json", "@tmp"], "directory"),
+        (["sweep", "@sweep-nan.toml", "--out", "@missing-dir/o.csv"], "amplitude"),
+    ],
+)
+def test_every_bad_input_class_exits_2_with_one_line(tmp_path, capsys, monkeypatch, argv, named):
+    """Bad gains are found when the controller is built, before the closed loop: those runs
+    are bounded to 10 ticks; every other case must fail before ``run_balance`` is called.
+    ``@NAME`` in argv is the file NAME in tmp_path (``@tmp``: tmp_path itself)."""
+    import wbc.experiments.balance as balance
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("the run must not start")
+
+    if "--gains" in argv:
+        argv = [*argv, "--duration", "0.01"] if argv[0] == "balance" else argv
+    else:
+        monkeypatch.setattr(balance, "run_balance", forbidden)
+    for name, text in BAD_FILES.items():
+        (tmp_path / name).write_text(text)
+    (tmp_path / "latin1.toml").write_bytes(b"# r\xe9glage\n")
+    argv = [
+        (str(tmp_path) if a == "@tmp" else str(tmp_path / a[1:])) if a.startswith("@") else a
+        for a in argv
+    ]
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.err.startswith("wbc: error:") and captured.err.count("\n") == 1
+    assert named in captured.err and "Traceback" not in captured.err

@@ -205,6 +205,19 @@ def _short(value: Any, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+def _has_bool(value: Any) -> bool:
+    """Whether ``value`` is a bool, a bool array, or a (nested) list holding one."""
+    import numpy as np
+
+    if isinstance(value, bool | np.bool_):
+        return True
+    if isinstance(value, np.ndarray):
+        return value.dtype == bool
+    if isinstance(value, list | tuple):
+        return any(_has_bool(v) for v in value)
+    return False
+
+
 def require_finite(name: str, value: Sequence[float] | Any) -> None:
     """Raise :class:`InvalidParameter` unless every entry of ``value`` is finite.
 
@@ -214,7 +227,7 @@ def require_finite(name: str, value: Sequence[float] | Any) -> None:
     """
     import numpy as np
 
-    if isinstance(value, bool) or (isinstance(value, np.ndarray) and value.dtype == bool):
+    if _has_bool(value):
         raise InvalidParameter(name, value, "must be numbers, not booleans")
     try:
         arr = np.asarray(value, dtype=float)

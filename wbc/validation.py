@@ -57,7 +57,7 @@ _KEY = re.compile(r"^\s*([A-Za-z0-9_\-]+|\"[^\"]*\")\s*=")
 
 def _line_of(text: str, header: str, key: str, occurrence: int = 0) -> int | None:
     """1-based line of ``key = ...`` in the ``occurrence``-th ``[header]`` of TOML ``text``."""
-    current, seen = "", -1
+    current, seen = "", (0 if header == "" else -1)  # the root table has no header line
     for number, line in enumerate(text.splitlines(), start=1):
         match = _HEADER.match(line)
         if match:

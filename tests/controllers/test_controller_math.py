@@ -5,6 +5,8 @@ with the feet not accelerating, and (status OK) the momentum change at the rate 
 No simulation: the closed-loop regression runs live elsewhere.
 """
 
+import math
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -225,6 +227,51 @@ def test_nan_state_raises(robot, backend):
         ctrl.compute(0.0, robot.q0, v)
     with pytest.raises(InvalidState):
         ctrl.compute(0.0, robot.q0[:-1], np.zeros(robot.nv))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("t", [math.inf, math.nan, "now", None, True, [0.0]])
+def test_a_time_that_is_not_a_finite_number_raises(robot, backend, t):
+    """``compute(inf, ...)`` with a sinusoid was a math domain error; nan passed silently."""
+    ctrl = momentum_balance(robot, TWO, com_reference=Sinusoid(), backend=backend)
+    with pytest.raises(InvalidParameter) as info:
+        ctrl.compute(t, robot.q0, np.zeros(robot.nv))
+    assert info.value.name == "t"
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize(
+    ("q", "v"),
+    [("abc", None), (None, "abc"), ("q0", [object()] * 29), ("q0", True)],
+    ids=["q-text", "v-text", "v-objects", "v-bool"],
+)
+def test_a_state_that_is_not_numbers_raises(robot, backend, q, v):
+    ctrl = momentum_balance(robot, TWO, "classical", backend=backend)
+    q = robot.q0 if q == "q0" else q
+    v = np.zeros(robot.nv) if v is None else v
+    with pytest.raises(InvalidState) as info:
+        ctrl.compute(0.0, q, v)
+    assert info.value.name in ("q", "v")
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("scale", [0.0, 2.0, 0.5, 1.0 + 1e-5])
+def test_a_base_quaternion_that_is_not_unit_raises(robot, backend, scale):
+    """×2 once gave a SOFT tick with 264 N·m and no error; zero stayed zero after a step."""
+    ctrl = momentum_balance(robot, TWO, "classical", backend=backend)
+    q = robot.q0.copy()
+    q[3:7] *= scale
+    with pytest.raises(InvalidState) as info:
+        ctrl.compute(0.0, q, np.zeros(robot.nv))
+    assert info.value.name == "q[3:7]"
+
+
+def test_a_quaternion_within_the_documented_tolerance_is_accepted(robot):
+    from wbc.model.robot import QUATERNION_TOLERANCE
+
+    q = robot.q0.copy()
+    q[3:7] *= 1.0 + 0.5 * QUATERNION_TOLERANCE
+    robot.check_state(q)
 
 
 def test_unknown_law_lists_the_laws(robot):

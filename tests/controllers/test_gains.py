@@ -303,3 +303,100 @@ def test_a_damping_of_another_size_than_the_stiffness_is_refused_at_construction
     with pytest.raises(InvalidGain) as info:
         BalanceGains(mom, np.eye(23), np.eye(3))
     assert info.value.name == "posture_kd"
+
+
+# ---------------------------------------------------------------- classes of bad files
+GOOD_FILE = """\
+[momentum]
+kp_linear = 3.0
+ki_linear = 1.0
+kp_angular = 2.0
+
+[two_feet]
+posture_kp = 10.0
+posture_kd = 1.0
+"""
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "key"),
+    [
+        ("kp_linear = 3.0", 'kp_linear = "fast"', "kp_linear"),  # was a ValueError
+        ("kp_linear = 3.0", "kp_linear = true", "kp_linear"),
+        ("kp_linear = 3.0", "kp_linear = [[1, 0, 0], [0, 1]]", "kp_linear"),  # ragged
+        ("kp_linear = 3.0", "kp_linear = [[[1]]]", "kp_linear"),
+        ("kp_linear = 3.0", "kp_linear = nan", "kp_linear"),
+        ("kp_linear = 3.0", "kp_linear = -3.0", "kp_linear"),  # not positive definite
+        ("kp_linear = 3.0", "kp_linear = { a = 1 }", "kp_linear"),
+        (
+            "[momentum]\nkp_linear = 3.0\nki_linear = 1.0\nkp_angular = 2.0\n",
+            "momentum = 5\n",
+            "momentum",
+        ),  # was a TypeError
+        ("[two_feet]\n", "[two_feet]\nposture_kq = 1.0\n", "posture_kq"),
+        ("posture_kp = 10.0", 'posture_kp = "stiff"', "posture_kp"),
+        ("posture_kp = 10.0", "posture_kp = { torso = 'a' }", "torso"),
+        ("posture_kp = 10.0", "posture_kp = { torso = [1, [2]] }", "torso"),
+        ("posture_kp = 10.0", "posture_kp = { torsos = 1.0 }", "posture_kp group"),
+        ("posture_kd = 1.0", "posture_kd = [1.0, 2.0]", "posture_kd"),
+    ],
+)
+def test_a_bad_gain_file_names_the_file_and_the_key(robot, tmp_path, old, new, key):
+    assert old in GOOD_FILE
+    path = tmp_path / "bad.toml"
+    path.write_text(GOOD_FILE.replace(old, new))
+    with pytest.raises(ConfigError) as info:
+        load_gains(path, robot, ("l_sole", "r_sole"))
+    assert info.value.key == key and str(path) in str(info.value)
+
+
+def test_the_good_gain_file_loads(robot, tmp_path):
+    path = tmp_path / "good.toml"
+    path.write_text(GOOD_FILE)
+    gains = load_gains(path, robot, ("l_sole", "r_sole"))
+    np.testing.assert_array_equal(gains.momentum.kp_linear, 3.0 * np.eye(3))
+
+
+def test_a_gain_file_that_is_not_utf8(robot, tmp_path):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes(GOOD_FILE.encode() + b"# r\xe9glage\n")
+    with pytest.raises(ConfigError) as info:
+        load_gains(path, robot, ("l_sole", "r_sole"))
+    assert "UTF-8" in str(info.value) and str(path) in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("posture_kp", -np.eye(3)),  # a negative K_p was accepted
+        ("posture_kp", np.full((3, 3), np.nan)),  # NaN was found only at the first tick
+        ("posture_kp", np.eye(3)[:2]),
+        ("posture_kp", "stiff"),
+        ("posture_kp", 5.0),
+        ("posture_kd", np.zeros((3, 3))),
+        ("posture_kd", np.array([[1.0, 0.5, 0], [0, 1, 0], [0, 0, 1]])),
+        ("momentum", {"kp_linear": 1.0}),
+    ],
+)
+def test_a_hand_built_balance_gains_is_validated_at_construction(field, value):
+    values = {
+        "momentum": MomentumGains.from_values(1.0, 1.0, 1.0),
+        "posture_kp": np.eye(3),
+        "posture_kd": np.eye(3),
+        field: value,
+    }
+    with pytest.raises(InvalidGain) as info:
+        BalanceGains(**values)
+    assert info.value.name == field
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("kp_linear", -np.eye(3)), ("ki_linear", np.nan), ("kp_angular", "x"), ("ki_angular", True)],
+)
+def test_a_hand_built_momentum_gains_is_validated_at_construction(field, value):
+    values = {k: np.eye(3) for k in ("kp_linear", "ki_linear", "kp_angular", "ki_angular")}
+    values[field] = value
+    with pytest.raises(InvalidGain) as info:
+        MomentumGains(**values)
+    assert info.value.name == field

@@ -1,6 +1,7 @@
 """The robot registry is consistent and its robots stand as declared."""
 
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -318,3 +319,56 @@ def test_missing_mesh_is_reported_with_its_path():
       </inertial></link></robot>"""
     with pytest.raises(wbc.ResourceNotFound, match="ghost"):
         build_robot(urdf, name="m", floating_base=False, package_dirs=["/nonexistent"])
+
+
+# ---------------------------------------------------------------- names are not paths
+@pytest.mark.parametrize(
+    "name",
+    ["../robots/icub", "./icub", "robots/icub", "icub.toml", "/tmp/icub", "", 5],
+)
+def test_a_robot_name_is_a_registry_key_never_a_path(name):
+    """``load_robot("../robots/icub")`` used to read robots/../robots/icub.toml."""
+    with pytest.raises(wbc.RobotNotFound) as info:
+        wbc.load_robot(name, geometry=False)
+    assert "icub" in info.value.available
+
+
+def test_a_declaration_file_needs_the_path_argument(tmp_path):
+    source = Path(robot_spec("icub").file)
+    copy = tmp_path / "my_icub.toml"
+    copy.write_text(source.read_text().replace('name = "icub"', 'name = "my_icub"'))
+    robot = wbc.load_robot(path=copy, geometry=False)
+    reference = wbc.load_robot("icub", geometry=False)
+    assert robot.name == "my_icub" and robot.nv == reference.nv
+    np.testing.assert_array_equal(robot.q0, reference.q0)
+    with pytest.raises(wbc.InvalidParameter):
+        wbc.load_robot("icub", path=copy)
+    with pytest.raises(wbc.InvalidParameter):
+        wbc.load_robot()
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "key"),
+    [
+        ("floating_base = true", "floating_base = 1", "floating_base"),
+        ("friction = 0.3333", 'friction = "high"', "friction"),
+        ("friction = 0.3333", "friction = -0.1", "friction"),
+        ("x = [-0.029, 0.127]", "x = [-0.029]", "x"),
+        ("x = [-0.029, 0.127]", 'x = ["a", 0.127]', "x"),
+        ("torsional_friction = 0.0133", "torsional_friction = nan", "torsional_friction"),
+        ('frame = "l_sole"', "frame = 3", "frame"),
+        ('"r_wrist_prosup", "r_wrist_pitch", "r_wrist_yaw",', "3,", "locked_joints"),
+        ("torso_pitch = -10.0", 'torso_pitch = "-10"', "torso_pitch"),
+        ('l_sole = "l_leg"', "l_sole = 1", "l_sole"),
+        ('urdf = "', 'urdfs = "', "urdfs"),
+        ("[contacts.l_sole]", "[contacts.l_sole]\nmass = 1", "mass"),
+    ],
+)
+def test_a_bad_declaration_names_the_file_line_and_key(tmp_path, old, new, key):
+    text = Path(robot_spec("icub").file).read_text()
+    assert old in text
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(wbc.ConfigError) as info:
+        wbc.load_robot(path=path, geometry=False)
+    assert info.value.key == key and info.value.where.startswith(f"{path}:")

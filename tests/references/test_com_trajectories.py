@@ -162,6 +162,13 @@ def test_sample_without_any_origin_raises():
         ({"amplitude": math.inf}, InvalidParameter, "amplitude"),
         ({"ramp_periods": -0.1}, InvalidParameter, "ramp_periods"),
         ({"ramp_periods": math.nan}, InvalidParameter, "ramp_periods"),
+        ({"amplitude": "big"}, InvalidParameter, "amplitude"),  # strings are not numbers
+        ({"amplitude": True}, InvalidParameter, "amplitude"),  # nor are booleans
+        ({"frequency": "0.3"}, InvalidParameter, "frequency"),
+        ({"frequency": 1e-308}, InvalidParameter, "frequency"),  # its period overflows
+        ({"frequency": 1e200}, InvalidParameter, "frequency"),  # a (2π f)² overflows
+        ({"ramp_periods": None}, InvalidParameter, "ramp_periods"),
+        ({"axis": 1}, ChoiceError, "1"),
     ],
 )
 def test_sinusoid_bad_inputs(kwargs, error, name):
@@ -183,6 +190,13 @@ def test_sinusoid_bad_inputs(kwargs, error, name):
         ({"duration": -1.0}, "duration"),
         ({"duration": math.nan}, "duration"),
         ({"displacement": (0.0, math.nan, 0.0)}, "displacement"),
+        ({"duration": 1e-200}, "duration"),  # once a ZeroDivisionError in 1/T²
+        ({"duration": "1"}, "duration"),
+        ({"duration": True}, "duration"),
+        ({"displacement": (0.0, 0.01)}, "displacement"),
+        ({"displacement": "abc"}, "displacement"),
+        ({"start": "now"}, "start"),
+        ({"start": math.inf}, "start"),
     ],
 )
 def test_minimum_jerk_bad_inputs(kwargs, name):
@@ -228,3 +242,32 @@ def test_steps_reject_nan_times():
 def test_steps_validate_their_data_at_construction(kwargs):
     with pytest.raises(InvalidParameter):
         Steps(**kwargs)
+
+
+@pytest.mark.parametrize(
+    "reference",
+    [Sinusoid(), Constant(), MinimumJerk(displacement=(0.0, 0.01, 0.0)), Steps()],
+    ids=["sinusoid", "constant", "minimum-jerk", "steps"],
+)
+@pytest.mark.parametrize("t", [math.inf, -math.inf, math.nan, "now", True, None, [0.0]])
+def test_sample_refuses_a_time_that_is_not_a_finite_number(reference, t):
+    """``sample(inf)`` of a sinusoid was a math domain error; nan was silently accepted."""
+    with pytest.raises(InvalidParameter) as info:
+        reference.sample(t, origin=np.zeros(3))
+    assert info.value.name == "t"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"times": ("a",), "displacements": ((0.0, 0.0, 0.0),)}, "times"),
+        ({"times": (0.0,), "displacements": ((0.0, "x", 0.0),)}, "displacements"),
+        ({"times": (0.0,), "displacements": ((0.0, 0.0),)}, "displacements"),
+        ({"times": 5, "displacements": ()}, "times"),
+        ({"duration": 1e-300}, "duration"),
+    ],
+)
+def test_steps_bad_inputs(kwargs, name):
+    with pytest.raises(InvalidParameter) as info:
+        Steps(**kwargs)
+    assert info.value.name == name

@@ -105,3 +105,94 @@ def test_unstable_controller_diverges_with_joint_name(make_chain):
     assert info.value.joint == "j2"
     assert 0 < info.value.time < 1.0
     assert "j2" in str(info.value) and "t=" in str(info.value)
+
+
+# ---------------------------------------------------------------- classes of bad input
+@pytest.mark.parametrize(
+    ("options", "name"),
+    [
+        ({"dt": True}, "dt"),  # once ran with dt = 1 s
+        ({"dt": "1e-3"}, "dt"),
+        ({"max_velocity": False}, "max_velocity"),
+        ({"max_velocity": "fast"}, "max_velocity"),
+        ({"gravity": "down"}, "gravity"),
+        ({"gravity": [0, 0, True]}, "gravity"),
+        ({"contacts": 5}, "contacts"),
+        ({"contacts": "l_sole"}, "contacts"),  # a string is not a list of names
+        ({"contacts": [5]}, "contact"),
+    ],
+)
+def test_bad_simulator_options_name_the_option(icub, options, name):
+    with pytest.raises(InvalidParameter) as info:
+        Simulator(icub, **options)
+    assert info.value.name == name
+
+
+@pytest.mark.parametrize("robot", [None, "icub", 42])
+def test_the_robot_must_be_a_robot(robot):
+    """``wbc.Simulator(None)`` was an AttributeError deep inside."""
+    with pytest.raises(InvalidParameter) as info:
+        Simulator(robot)
+    assert info.value.name == "robot"
+
+
+@pytest.mark.parametrize("seed", [-1, 1.5, "1", True, [1, 2], 2.0])
+def test_bad_seeds_name_the_seed(icub, seed):
+    sim = Simulator(icub, contact_model="none")
+    with pytest.raises(InvalidParameter) as info:
+        sim.reset(seed=seed)
+    assert info.value.name == "seed"
+
+
+@pytest.mark.parametrize("u", ["zero", b"0", True, None, [object()] * 23, {"a": 1}])
+def test_actuator_input_that_is_not_numbers(icub, u):
+    sim = Simulator(icub, contact_model="none")
+    if u is None:  # no input: the zero vector, not a step
+        assert sim.actuate(u).shape == (icub.na,)
+        return
+    with pytest.raises(InvalidParameter) as info:
+        sim.actuate(u)
+    assert info.value.name == "u" and sim.time == 0.0
+
+
+@pytest.mark.parametrize(
+    ("args", "name"),
+    [
+        ((None, [1, 0, 0]), "frame"),  # was a Boost.Python ArgumentError
+        ((42, [1, 0, 0]), "frame"),
+        (("l_sole", None), "force"),
+        (("l_sole", "up"), "force"),
+        (("l_sole", [1, 0, True]), "force"),
+        (("l_sole", [1, 0, 0], "abc"), "torque"),
+        (("l_sole", [1, 0, 0], None, "soon"), "start"),
+        (("l_sole", [1, 0, 0], None, 0.0, True), "duration"),
+    ],
+)
+def test_wrong_type_push_arguments(icub, args, name):
+    sim = Simulator(icub, contact_model="none")
+    with pytest.raises(InvalidParameter) as info:
+        sim.add_push(*args)
+    assert info.value.name == name
+
+
+@pytest.mark.parametrize("scale", [0.0, 2.0, -1.0 + 1e-3])
+def test_set_state_refuses_a_base_quaternion_that_is_not_unit(icub, scale):
+    """A zero quaternion was accepted by set_state and stayed zero after a step."""
+    sim = Simulator(icub, contact_model="none")
+    q = icub.q0.copy()
+    q[3:7] *= scale
+    with pytest.raises(InvalidState) as info:
+        sim.set_state(q)
+    assert info.value.name == "q[3:7]"
+    with pytest.raises(InvalidState):
+        Simulator(icub, q0=q)
+
+
+@pytest.mark.parametrize(
+    ("call", "name"),
+    [("frame_id", 42), ("frame_id", None), ("joint_id", None), ("joint_id", 3.0)],
+)
+def test_robot_lookups_refuse_names_that_are_not_strings(icub, call, name):
+    with pytest.raises(InvalidParameter) as info:
+        getattr(icub, call)(name)
+    assert info.value.name in ("frame", "joint")

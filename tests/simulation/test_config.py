@@ -139,3 +139,59 @@ def test_bad_values(tmp_path):
         load_simulation(write(tmp_path, "[robot\nname="))
     with pytest.raises(ConfigError):
         load_simulation(tmp_path / "missing.toml")
+
+
+# ---------------------------------------------------------------- classes of bad values
+@pytest.mark.parametrize(
+    ("old", "new", "key"),
+    [
+        ("substeps = 2", 'substeps = "1e308*10"', "substeps"),  # was an OverflowError
+        ("substeps = 2", "substeps = 1e9", "substeps"),
+        ("substeps = 2", "substeps = true", "substeps"),
+        ("substeps = 2", 'substeps = "2.5"', "substeps"),
+        ('contacts = ["l_sole", "r_sole"]', "contacts = 5", "contacts"),  # was a TypeError
+        ('contacts = ["l_sole", "r_sole"]', "contacts = [1, 2]", "contacts"),
+        ('name = "icub"', 'name = "icub"\nlocked_joints = 5', "locked_joints"),
+        ('name = "icub"', "name = 5", "name"),
+        ('dt = "1/500"', "dt = true", "dt"),
+        ('dt = "1/500"', "dt = [1]", "dt"),
+        ('dt = "1/500"', "dt = nan", "dt"),
+        ('dt = "1/500"', 'dt = "-1/500"', "dt"),
+        ('contact_model = "rigid"', "contact_model = 1", "contact_model"),
+        ("duration = 0.1", "duration = inf", "duration"),
+        ('force = [0, "force", 0]', 'force = [0, "force"]', "force"),
+        ('force = [0, "force", 0]', "force = 5", "force"),
+        ('configuration = "q0"', "configuration = [1, 2]", "configuration"),
+        ('configuration = "q0"', 'configuration = "q0"\nseed = -1', "seed"),
+        ('configuration = "q0"', 'configuration = "q0"\nseed = 1.5', "seed"),
+        ("density = 1000", 'density = "1e308*10"', "density"),
+    ],
+)
+def test_bad_values_name_the_file_and_key(tmp_path, old, new, key):
+    assert old in VALID
+    path = write(tmp_path, VALID.replace(old, new).replace("2*dt_push", "0.5"))
+    with pytest.raises(ConfigError) as info:
+        load_simulation(path)
+    assert info.value.key == key and str(path) in str(info.value)
+    assert key in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["[robot]\nname = 'icub'\npush = [1, 2]\n", "push = [1, 2]\n", "push = 5\n"],
+    ids=["in-robot", "array-of-numbers", "number"],
+)
+def test_push_must_be_an_array_of_tables(tmp_path, text):
+    """``push = [1, 2]`` was a TypeError."""
+    path = write(tmp_path, text + ("" if "[robot]" in text else "[robot]\nname = 'icub'\n"))
+    with pytest.raises(ConfigError) as info:
+        load_simulation(path)
+    assert info.value.key == "push" and str(path) in str(info.value)
+
+
+def test_a_file_that_is_not_utf8_names_the_file_and_line(tmp_path):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes(b'[robot]\nname = "icub"\n# caf\xe9\n')
+    with pytest.raises(ConfigError) as info:
+        load_simulation(path)
+    assert "UTF-8" in str(info.value) and info.value.where == f"{path}:3"

@@ -101,6 +101,26 @@ def test_gain_scales_keep_the_damping_ratio(icub):
         ("noise_v", math.inf),
         ("momentum_gain_scale", 0.0),
         ("posture_gain_scale", True),
+        ("seed", -1),  # was a numpy error
+        ("seed", 1.5),
+        ("seed", "1"),
+        ("seed", True),
+        ("elastic_ankles", -5.0),  # was a math domain error
+        ("elastic_ankles", 0.0),
+        ("elastic_ankles", "stiff"),
+        ("frequency", 1e-308),  # was an OverflowError
+        ("frequency", "0.3"),
+        ("amplitude", True),
+        ("amplitude", "big"),
+        ("duration", math.nan),
+        ("duration", 1e9),  # 1e12 ticks: more than MAX_TICKS
+        ("dt", 1e-300),
+        ("dt", True),
+        ("push_force", (1.0, True, 0.0)),
+        ("push_force", "abc"),
+        ("robot", None),
+        ("robot_file", 5),
+        ("gains", 3),
     ],
 )
 def test_bad_disturbance_values_raise(field, value):

@@ -137,3 +137,57 @@ def test_example_specs_parse(pytestconfig):
         for point in points[:3]:
             BalanceSpec(**resolve_parameters(point))  # every value is valid
     assert len(load_sweep(folder / "smoke.toml")) == 4
+
+
+# ---------------------------------------------------------------- classes of bad specs
+@pytest.mark.parametrize(
+    ("text", "key"),
+    [
+        ("[grid]\namplitude = { range = [0, nan, 0.01] }\n", "amplitude"),  # was a traceback
+        ("[grid]\namplitude = { range = [0, 0.1, inf] }\n", "amplitude"),
+        ("[grid]\namplitude = { range = [0, 1e308, 1e-308] }\n", "amplitude"),  # huge count
+        ("[grid]\namplitude = { range = [0, 1, 0] }\n", "amplitude"),
+        ('[grid]\namplitude = { linspace = ["a", 0.03, 3] }\n', "amplitude"),
+        ("[grid]\namplitude = { linspace = [0, 0.03, 1e12] }\n", "amplitude"),  # was a MemoryError
+        ("[grid]\namplitude = { linspace = [0, 0.03, 1000000000000] }\n", "amplitude"),
+        ("[grid]\namplitude = { linspace = [0, 0.03, true] }\n", "amplitude"),
+        ("[grid]\namplitude = { linspace = [0, 0.03] }\n", "amplitude"),
+        ('[grid]\namplitude = { range = "0:1" }\n', "amplitude"),
+        ("[grid]\namplitude = [0.01]\n[plot]\nby = 5\n", "by"),  # was a TypeError
+        ("[grid]\namplitude = [0.01]\n[plot]\nx = 5\n", "x"),
+        ("[grid]\namplitude = [0.01]\n[plot]\nkind = 1\n", "kind"),
+        ("[random]\nn = 2\nseed_run = { integers = [0, 1e30] }\n", "seed_run"),  # overflow
+        ("[random]\nn = 2\nseed_run = { integers = [0, 100000000000000000000] }\n", "seed_run"),
+        ("[random]\nn = 2\nseed_run = { integers = [0.5, 3] }\n", "seed_run"),
+        ("[random]\nn = 2\nmass_error = { uniform = [0, nan] }\n", "mass_error"),
+        ('[random]\nn = 2\nmass_error = { uniform = ["a", 1] }\n', "mass_error"),
+        ("[random]\nn = 2\nmass_error = { normal = [0, true] }\n", "mass_error"),
+        ("[random]\nn = 1e12\nmass_error = { uniform = [0, 1] }\n", "n"),
+        ("[random]\nn = 10000000\nmass_error = { uniform = [0, 1] }\n", "n"),
+        ("[random]\nn = 2\nseed = -1\nmass_error = { uniform = [0, 1] }\n", "seed"),
+        ('[base]\namplitude = "big"\n', "amplitude"),
+        ("[base]\nseed = -1\n", "seed"),
+        ("[base]\nfrequency = 1e-308\n", "frequency"),
+        ("[base]\nelastic_ankles = -5.0\n", "elastic_ankles"),
+        ('[base]\nlaw = "magic"\n', "law"),
+        ("[sweep]\nname = 5\n", "name"),
+        ("[base]\npush_impulse_y = 'a'\n", None),
+    ],
+)
+def test_a_bad_spec_names_the_file_and_key_before_any_run(tmp_path, text, key):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as info:
+        load_sweep(path)
+    assert str(path) in str(info.value)
+    if key is not None:
+        assert info.value.key == key and key in str(info.value)
+
+
+def test_a_grid_over_the_run_limit_is_refused_before_its_points_exist():
+    from wbc.sweeps.spec import MAX_RUNS
+
+    side = 1 + int(MAX_RUNS**0.5)
+    grid = {"amplitude": {"linspace": [0, 0.01, side]}, "frequency": {"linspace": [1, 2, side]}}
+    with pytest.raises(ConfigError, match=str(MAX_RUNS)):
+        parse_sweep({"grid": grid})

@@ -1,7 +1,7 @@
 """Robot models: loading, elastic joints, standing configurations, centroidal dynamics."""
 
 from .loading import build_robot, load_robot
-from .registry import ContactSpec, RobotSpec, list_robots, robot_spec
+from .registry import ContactSpec, RobotSpec, list_robots, read_robot_spec, robot_spec
 from .robot import ContactSurface, ElasticJoint, Robot
 
 __all__ = [
@@ -13,5 +13,6 @@ __all__ = [
     "build_robot",
     "list_robots",
     "load_robot",
+    "read_robot_spec",
     "robot_spec",
 ]

@@ -15,6 +15,7 @@ from ..exceptions import (
     InvalidParameter,
     InvalidState,
     JointNotFound,
+    _has_bool,
 )
 
 #: Largest accepted | ‖quat‖ − 1 | of the free-flyer's base quaternion (q[3:7]) in a state.
@@ -26,7 +27,7 @@ QUATERNION_TOLERANCE = 1e-6
 
 def _as_vector(name: str, value: Any) -> np.ndarray:
     """``value`` as a flat float array, or InvalidState for text, booleans and objects."""
-    if isinstance(value, str | bytes | bool):
+    if isinstance(value, str | bytes) or _has_bool(value):
         raise InvalidState(name, value, "must be an array of numbers")
     try:
         arr = np.asarray(value, dtype=float).reshape(-1)

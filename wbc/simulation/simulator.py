@@ -32,6 +32,7 @@ from ..exceptions import (
     InvalidParameter,
     PathNotFound,
     SimulationDiverged,
+    _has_bool,
     require_finite,
     require_positive,
     require_seed,
@@ -397,7 +398,7 @@ class Simulator:
         """
         if u is None:
             return np.zeros(self.robot.na)
-        if isinstance(u, str | bytes | bool):
+        if isinstance(u, str | bytes) or _has_bool(u):
             raise InvalidParameter("u", u, "must be an array of numbers [N·m]")
         try:
             cmd = np.asarray(u, dtype=float).reshape(-1)
