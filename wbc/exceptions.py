@@ -243,6 +243,8 @@ def require_number(name: str, value: Any) -> float:
     Raises:
         InvalidParameter: Not a number, a bool, NaN or infinite.
     """
+    if type(value) is float and math.isfinite(value):  # the common case, called every tick
+        return value
     if isinstance(value, bool | str | bytes):
         raise InvalidParameter(name, value, "must be a number")
     try:

@@ -14,7 +14,7 @@ simulation files), gains that are a number, a list or a matrix, and the rule tha
 never a number (both libraries coerce or accept ``True`` as 1 in their lax modes). Their error
 messages would have to be translated into the one exception tree anyway, and each would add a
 compiled dependency to a package whose core needs none for this. The checks are a few
-typed accessors (about 250 lines), tested once here and used everywhere.
+typed accessors in one module, tested once (tests/test_validation.py) and used everywhere.
 
 Conventions: a *missing* key takes the accessor's ``default`` (or is a ConfigError when there
 is none); a present key of the wrong type is always an error, never coerced (``5`` is not a

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -273,12 +274,11 @@ class Robot:
         """
         if not self.floating_base:
             return
-        quat = q[3:7]
-        norm = float(np.sqrt(quat @ quat))
+        norm = math.hypot(*q[3:7].tolist())  # once per tick: no numpy temporaries
         if abs(norm - 1.0) > QUATERNION_TOLERANCE:
             raise InvalidState(
                 "q[3:7]",
-                quat,
+                q[3:7],
                 f"the base quaternion must have unit norm (within {QUATERNION_TOLERANCE:g}), "
                 f"got {norm:.6g}",
             )
