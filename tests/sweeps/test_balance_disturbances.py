@@ -110,6 +110,7 @@ def test_gain_scales_keep_the_damping_ratio(icub):
         ("elastic_ankles", "stiff"),
         ("frequency", 1e-308),  # was an OverflowError
         ("frequency", "0.3"),
+        ("frequency", 501.0),  # above the Nyquist frequency of dt = 1 ms
         ("amplitude", True),
         ("amplitude", "big"),
         ("duration", math.nan),

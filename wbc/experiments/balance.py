@@ -179,6 +179,12 @@ class BalanceSpec:
         low, high = DT_RANGE
         if not low <= require_number("dt", self.dt) <= high:
             raise InvalidParameter("dt", self.dt, f"must be in [{low:g}, {high:g}] s")
+        if self.frequency > 0.5 / self.dt:
+            raise InvalidParameter(
+                "frequency",
+                self.frequency,
+                f"must be at most the Nyquist frequency 1/(2 dt) = {0.5 / self.dt:g} Hz",
+            )
         if self.duration / self.dt > MAX_TICKS:
             raise InvalidParameter(
                 "duration", self.duration, f"at most {MAX_TICKS:g} control periods of dt"
