@@ -6,15 +6,17 @@ table that knows where it comes from (file, line, key path). Every check raises
 :class:`~wbc.exceptions.ConfigError` whose ``where`` names the file and line, whose ``key``
 names the key, and whose message says what was expected and what was found::
 
-    robots/icub.toml:41 [contacts.l_sole] friction: expected a finite number, got 'high'
+    robots/icub.toml:49: [contacts.l_sole] friction: expected a number, got 'high'
 
-Why a small module and not pydantic or msgspec: the four readers need what those libraries do
-not give out of the box — line numbers in the file, arithmetic expressions as numbers (the
-simulation files), gains that are a number, a list or a matrix, and the rule that a boolean is
-never a number (both libraries coerce or accept ``True`` as 1 in their lax modes). Their error
-messages would have to be translated into the one exception tree anyway, and each would add a
-compiled dependency to a package whose core needs none for this. The checks are a few
-typed accessors in one module, tested once (tests/test_validation.py) and used everywhere.
+Why one small module and not pydantic or msgspec (both well kept, both on the registry):
+they validate the parsed dictionary, so neither knows the file's line numbers; neither
+evaluates the arithmetic expressions the simulation files allow as numbers; a gain that is a
+number, a diagonal or a matrix, and a posture table keyed by joint groups, are custom types in
+either; and pydantic's default (lax) mode takes ``true`` or ``"1.5"`` for a number, which is
+one of the bad inputs this layer exists to refuse (both have a strict mode, but then every
+model must opt in). Their errors would have to be translated into the one exception tree
+anyway, and each would add a compiled dependency to do what a few typed accessors do here.
+The accessors are tested once (``tests/test_validation.py``) and used by every reader.
 
 Conventions: a *missing* key takes the accessor's ``default`` (or is a ConfigError when there
 is none); a present key of the wrong type is always an error, never coerced (``5`` is not a
