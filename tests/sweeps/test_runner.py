@@ -324,3 +324,25 @@ def test_a_large_sweep_needs_yes_and_shows_the_estimate_first(tmp_path, monkeypa
     assert started == []
     assert main(["sweep", str(spec), "--serial", "--yes"]) == 0
     assert started == [count]
+
+
+def _fake_row(point):
+    return {**point, "error": "", **dict.fromkeys(METRIC_FIELDS), "com_max_m": 0.1 * point["run"]}
+
+
+def test_dask_rows_stream_to_the_csv_as_they_complete(client, tmp_path):
+    points = parse_sweep({"grid": {"law": ["default", "classical", "lemma2"]}}).points()
+    path = tmp_path / "stream.csv"
+    writer = runner.CsvRows(path, runner.row_columns(points))
+    seen = []
+
+    def on_row(row):
+        writer.write(row)
+        seen.append(len(read_table(path)))  # the row is in the file when the call returns
+
+    rows = runner.run_dask(points, client=client, function=_fake_row, on_row=on_row)
+    writer.close()
+    assert seen == [1, 2, 3]
+    done = runner.read_completed(path, points)
+    assert sorted(done) == [0, 1, 2]
+    assert [done[i]["com_max_m"] for i in range(3)] == [r["com_max_m"] for r in rows]

@@ -191,3 +191,12 @@ def test_a_grid_over_the_run_limit_is_refused_before_its_points_exist():
     grid = {"amplitude": {"linspace": [0, 0.01, side]}, "frequency": {"linspace": [1, 2, side]}}
     with pytest.raises(ConfigError, match=str(MAX_RUNS)):
         parse_sweep({"grid": grid})
+
+
+def test_a_base_value_valid_with_the_swept_values_is_accepted():
+    """2 kHz is above the Nyquist frequency of the default dt, not of the swept 0.1 ms."""
+    spec = parse_sweep({"base": {"frequency": 2000.0}, "grid": {"dt": [1e-4]}})
+    assert len(spec) == 1
+    with pytest.raises(ConfigError) as info:
+        parse_sweep({"base": {"frequency": 2000.0}, "grid": {"dt": [1e-3]}})
+    assert info.value.key == "frequency"

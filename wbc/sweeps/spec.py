@@ -62,8 +62,8 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import (
+    ChoiceError,
     ConfigError,
-    InvalidParameter,
     WbcError,
     require_number,
     require_positive,
@@ -212,12 +212,13 @@ def parse_sweep(table: Mapping[str, Any] | Table) -> SweepSpec:
     if both:
         raise grid_in.fail(both[0], f"parameter(s) {both} are both in [grid] and [random]")
     base = dict(base_in.data)
-    _check_base(base_in)
     grid = {key: _grid_values(grid_in, key) for key in grid_in}
     random = {key: _check_distribution(random_in, key) for key in distributions}
     runs = math.prod(len(v) for v in grid.values()) * n
     if runs > MAX_RUNS:
         raise doc.fail(None, f"{runs} runs: a sweep has at most {MAX_RUNS}")
+    first_sample = SweepSpec(random=random, n=1, seed=seed).samples()[0]
+    _check_base(base_in, {**base, **{k: v[0] for k, v in grid.items()}, **first_sample})
     meta.check_keys(("name", "description"))
     spec = SweepSpec(
         base=base,
@@ -231,18 +232,28 @@ def parse_sweep(table: Mapping[str, Any] | Table) -> SweepSpec:
     return _with_plot(spec, doc.table("plot"))
 
 
-def _check_base(base: Table) -> None:
-    """The ``[base]`` values make a valid BalanceSpec (checked once, not in every run)."""
+def _check_base(base: Table, first: Mapping[str, Any]) -> None:
+    """The ``[base]`` values make a valid BalanceSpec (checked once, not in every run).
+
+    A value refused with the defaults of the other fields may be valid with the swept ones
+    (a frequency with a smaller swept ``dt``): it is refused only if the sweep's first point
+    ``first`` (base, first grid values, first sample) fails as well.
+    """
     from ..experiments.balance import BalanceSpec
 
     try:
         BalanceSpec(**resolve_parameters(base.data))
+        return
     except WbcError as err:
-        key = err.name if isinstance(err, InvalidParameter) else getattr(err, "option", None)
-        key = key if isinstance(key, str) and key in base else None
-        raise base.fail(key, str(err)) from err
+        error: Exception = err
     except TypeError as err:  # a value of a type BalanceSpec cannot even compare
-        raise base.fail(None, f"a value of the wrong type: {err}") from err
+        error = err
+    try:
+        BalanceSpec(**resolve_parameters(first))
+    except (WbcError, TypeError):
+        key = error.option if isinstance(error, ChoiceError) else getattr(error, "name", None)
+        key = key if isinstance(key, str) and key in base else None
+        raise base.fail(key, str(error)) from error
 
 
 def _grid_values(grid: Table, key: str) -> list[Any]:
