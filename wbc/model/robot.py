@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -226,9 +226,9 @@ class Robot:
         """The declared contacts ``names``, in order (each checked as :meth:`contact`).
 
         Raises:
-            InvalidParameter: ``names`` is a string or not a sequence.
+            InvalidParameter: ``names`` is a string or not iterable.
         """
-        if isinstance(names, str) or not isinstance(names, Sequence):
+        if isinstance(names, str) or not isinstance(names, Iterable):
             raise InvalidParameter("contacts", names, "must be a list of contact names")
         return [self.contact(n) for n in names]
 
