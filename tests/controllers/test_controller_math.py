@@ -213,6 +213,51 @@ def test_non_finite_wrenches_reported_ok_are_not_used(robot, monkeypatch):
     assert ctrl.status.qp_status == "FAILED"
 
 
+# ---------------------------------------------------------------- bounded ticks
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_an_infeasible_tick_is_bounded_and_answers_failed(robot, backend):
+    """Regression: f_z ≥ 10⁶ N makes the hard QP infeasible and the soft one so badly scaled
+    that proxsuite never converges; its soft solve once ran 357 264 iterations (≈ 2 s)
+    against a cap of 300, because proxsuite's max_iter caps its outer loop only."""
+    ctrl = momentum_balance(robot, TWO, min_normal_force=1e6, backend=backend, qp_max_iter=300)
+    tau = ctrl.compute(0.0, robot.q0, np.zeros(robot.nv))
+    assert ctrl.status.qp_status == "FAILED"
+    np.testing.assert_array_equal(tau, np.zeros(robot.na))  # no safe torques yet: zero
+    soft = ctrl.qp.last_solutions[-1]
+    assert not soft.found and 0 < soft.iterations <= 300
+    if backend == "python":
+        hard = ctrl.qp.last_solutions[0]
+        assert not hard.found
+        assert ctrl.status.iterations == hard.iterations + soft.iterations <= 2 * 300
+
+
+def test_an_unreachable_reference_gives_bounded_soft_or_failed_ticks(robot):
+    """A 10 m CoM sinusoid cannot be followed: the run once hung in multi-second ticks.
+    Now every tick's solves stay within their caps, the torques stay finite, and the QP
+    answers SOFT or FAILED once the reference leaves the support."""
+    cap = 100
+    ctrl = momentum_balance(
+        robot,
+        TWO,
+        com_reference=Sinusoid(amplitude=10.0, frequency=0.3, axis="y"),
+        backend="python",
+        qp_max_iter=cap,
+    )
+    sim = wbc.Simulator(robot, q0=ctrl.q_desired, backend="python")
+    seen = set()
+    try:
+        for _ in range(450):  # it lost the support after ≈ 0.38 s when measured
+            tau = ctrl.compute(sim.time, sim.q, sim.v)
+            assert np.isfinite(tau).all()
+            assert all(s.iterations <= cap for s in ctrl.qp.last_solutions)
+            assert ctrl.status.iterations <= 2 * cap
+            seen.add(ctrl.status.qp_status)
+            sim.actuate(tau)
+    except wbc.SimulationDiverged:
+        pass  # the robot is thrown about: the point is that the ticks stay bounded
+    assert seen & {"SOFT", "FAILED"}
+
+
 # ---------------------------------------------------------------- bad inputs
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_nan_state_raises(robot, backend):
@@ -286,11 +331,30 @@ def test_unknown_contact(robot):
     assert info.value.available == ["l_sole", "r_sole"]
 
 
-def test_one_foot_without_a_standing_configuration_needs_q_desired(robot):
+def test_one_foot_stands_on_the_declared_configuration(robot):
+    """Either foot has a standing configuration (the right one once had none)."""
+    for contact in robot.contacts:
+        ctrl = momentum_balance(robot, (contact,), "classical")
+        np.testing.assert_array_equal(ctrl.q_desired, robot.q0_one_foot[contact])
+
+
+def test_one_foot_without_a_standing_configuration_needs_q_desired():
+    """A posture declared for the left foot without a mirror rule: no right-foot stance."""
+    from wbc.model import build_robot, robot_spec
+
+    spec = robot_spec("icub")
+    robot = build_robot(
+        spec.urdf_path.read_text(), name="icub", floating_base=True, contacts=spec.contacts,
+        locked_joints=spec.locked_joints, srdf=spec.srdf_path,
+        standing_state=spec.standing_state, geometry=False,
+        one_foot_posture={j: np.deg2rad(a) for j, a in spec.one_foot_posture_deg.items()},
+        gain_presets=spec.gains, joint_groups=spec.joint_groups, contact_legs=spec.contact_legs,
+    )  # fmt: skip
+    assert robot.q0_right_foot is None
     with pytest.raises(ConfigError) as info:
         momentum_balance(robot, ("r_sole",), "classical")
-    assert "q_desired" in str(info.value)
-    # Mirror of the left-foot standing posture is not needed: any given q_desired is used.
+    assert "q_desired" in str(info.value) and "l_sole" in str(info.value)
+    # any given q_desired is used
     ctrl = MomentumBalanceController(robot, ("r_sole",), "classical", q_desired=robot.q0)
     np.testing.assert_array_equal(ctrl.q_desired, robot.q0)
 
@@ -313,3 +377,22 @@ def test_bad_options(robot, contacts, options):
 def test_bad_q_desired(robot):
     with pytest.raises(InvalidState):
         MomentumBalanceController(robot, TWO, "lemma2", q_desired=np.full(robot.nq, np.nan))
+
+
+@pytest.mark.parametrize("backend", ["python", pytest.param("kernel", marks=needs_kernels)])
+def test_last_problem_is_not_overwritten_by_the_next_tick(robot, backend):
+    """Regression: with the Python backend ``last_problem`` was the QP's working buffers, so a
+    problem kept from one tick silently became the next tick's."""
+    ctrl = momentum_balance(robot, TWO, backend=backend)
+    q1, v1 = perturbed_state(robot, TWO, seed=1)
+    q2, v2 = perturbed_state(robot, TWO, seed=2)
+    ctrl.compute(0.0, q1, v1)
+    kept = ctrl.last_problem
+    snapshot = {key: np.array(getattr(kept, key)) for key in "HgAbClu"}
+    ctrl.compute(0.001, q2, v2)
+    second = ctrl.last_problem
+    # the two ticks ask different problems (else this test could not fail) ...
+    assert any(not np.array_equal(getattr(second, key), snapshot[key]) for key in "HgAbClu")
+    # ... and the kept one still holds the first tick's, bit for bit
+    for key in "HgAbClu":
+        np.testing.assert_array_equal(getattr(kept, key), snapshot[key], err_msg=key)

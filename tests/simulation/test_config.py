@@ -195,3 +195,15 @@ def test_a_file_that_is_not_utf8_names_the_file_and_line(tmp_path):
     with pytest.raises(ConfigError) as info:
         load_simulation(path)
     assert "UTF-8" in str(info.value) and info.value.where == f"{path}:3"
+
+
+@pytest.mark.parametrize(
+    "configuration, contact", [("q0_left_foot", "l_sole"), ("q0_right_foot", "r_sole")]
+)
+def test_one_foot_initial_configuration(tmp_path, configuration, contact):
+    text = (
+        '[robot]\nname = "icub"\n[simulation]\ncontact_model = "rigid"\n'
+        f'contacts = ["{contact}"]\n[initial_state]\nconfiguration = "{configuration}"\n'
+    )
+    sim = load_simulation(write(tmp_path, text))
+    np.testing.assert_array_equal(sim.q, sim.robot.q0_one_foot[contact])

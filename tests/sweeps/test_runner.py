@@ -70,7 +70,7 @@ def test_serial_rows_are_complete_and_deterministic(serial_rows):
     for row in serial_rows:
         assert row["error"] == ""
         assert set(METRIC_FIELDS) <= set(row)
-        assert row["bounded"] is (not (row["diverged"] or row["fell"]))
+        assert row["bounded"] is (not (row["diverged"] or row["fell"] or row["joint_error_stop"]))
         counts = json.loads(row["qp_status_counts"])
         assert sum(counts.values()) == round(row["duration_s"] / 1e-3)
         assert row["qp_not_ok"] == sum(v for k, v in counts.items() if k != "OK")
@@ -346,3 +346,16 @@ def test_dask_rows_stream_to_the_csv_as_they_complete(client, tmp_path):
     done = runner.read_completed(path, points)
     assert sorted(done) == [0, 1, 2]
     assert [done[i]["com_max_m"] for i in range(3)] == [r["com_max_m"] for r in rows]
+
+
+def test_sweep_over_g1_stances():
+    """A sweep reaches G1 and every stance (``contacts`` includes the right foot)."""
+    spec = {
+        "base": {"robot": "g1", "sim": "rigid", "duration": 0.2, "amplitude": 0.01},
+        "grid": {"contacts": ["two-feet", "left-foot", "right-foot"]},
+    }
+    rows = run_serial(parse_sweep(spec).points())
+    assert [r["contacts"] for r in rows] == ["two-feet", "left-foot", "right-foot"]
+    for row in rows:
+        assert row["error"] == "" and row["bounded"], row
+        assert json.loads(row["qp_status_counts"]) == {"OK": 200}

@@ -4,8 +4,11 @@ This is what ``wbc balance`` runs and what sweeps repeat: the model is built ins
 so a :class:`BalanceSpec` (plain, serializable data) is all a worker needs.
 
 Optional disturbances (all off by default, so that the default run is unchanged): a push on a
-frame, a controller model that differs from the simulated robot (link masses and one body's
-centre of mass), Gaussian noise on the measured state, and a scaling of the gain preset. When
+frame, a controller model that differs from the simulated robot (link masses, scaled together
+or per link, and bodies' centres of mass), Gaussian noise on the measured state, a scaling of
+the gain preset, and the hardware's imperfections (torque-loop lag, gain errors, joint
+friction, sensor noise, quantization, biases and delay: :mod:`wbc.experiments.hardware`).
+How a run ends is in :mod:`wbc.experiments.outcomes`. When
 the controller's model or measurements differ from the simulated robot, the CoM and joint
 errors in the metrics are measured on the *true* (simulated) state with the true model, not on
 what the controller believes; the CoM reference is then shifted by the controller's CoM error
@@ -30,21 +33,31 @@ from ..exceptions import (
     ChoiceError,
     InvalidParameter,
     SimulationDiverged,
+    require_integer,
     require_number,
     require_positive,
     require_seed,
 )
 from ..model.loading import load_robot
-from ..model.robot import Robot
+from ..model.robot import CONTACT_SETS, Robot
 from ..references.com_trajectories import FREQUENCY_RANGE, Constant, Sinusoid
-from ..simulation.run import progress_bar
+from ..simulation.run import Tick, run
 from ..simulation.simulator import Simulator
+from .hardware import (
+    HARDWARE_FIELDS,
+    actuator_model_for,
+    check_body_com_offsets,
+    measurement_model_for,
+    perturb_bodies,
+)
+from .outcomes import FALL_WATCH_S, JOINT_ERROR_STOP_RAD, FallDetector, LimitMonitor
 
 #: Accepted control periods [s] of a balancing run.
 DT_RANGE = (1e-7, 1.0)
 #: Most control periods (duration / dt) of one run: its metrics are arrays of that length.
 MAX_TICKS = 10**7
-CONTACT_SETS = ("two-feet", "left-foot")
+TRUE_COM_ERROR_FROM_S = 5.0
+"""Start of the window of ``true_com_error_max_m`` [s] (after the transient)."""
 SIMULATORS = ("rigid", "frictional")
 ELASTIC_LAWS = ("rigid-equivalent", "passive")
 
@@ -57,7 +70,8 @@ class BalanceSpec:
         robot: Registry name (a registry key, never a path: see ``robot_file``).
         robot_file: A robot declaration file (``robots/*.toml`` format) to use instead of
             the registry robot ``robot``; None: the registry's.
-        contacts: ``"two-feet"`` or ``"left-foot"``.
+        contacts: ``"two-feet"``, ``"left-foot"`` or ``"right-foot"``
+            (:data:`wbc.model.robot.CONTACT_SETS`).
         law: ``"default"``, ``"classical"`` or ``"lemma2"``.
         gains: Gain preset name or TOML path; None for the robot's default.
         amplitude: CoM sinusoid amplitude [m] (0: hold the CoM).
@@ -94,6 +108,28 @@ class BalanceSpec:
             (the momentum loop's natural frequency times s, same damping ratio).
         posture_gain_scale: s > 0 scaling the postural gains, K_p^j → s K_p^j,
             K_d^j → √s K_d^j (same damping ratio).
+        mass_spread: s in [0, 1): the controller's model has each link's mass and rotational
+            inertia scaled by its own factor, uniform in [1 − s, 1 + s], drawn from
+            ``error_seed`` (after ``mass_error``) [-].
+        body_com_offsets: CoM offsets of any bodies in the controller's model, as
+            ``((link, dx, dy, dz), ...)``, each in the link's own frame [m].
+        torque_lag: Time constant of the joints' torque loops [s]
+            (:mod:`wbc.simulation.actuation`).
+        gain_spread: Per-joint torque gain factors uniform in [1 − s, 1 + s] [-].
+        coulomb_friction: Coulomb friction of every actuated joint [N·m].
+        viscous_friction: Viscous friction of every actuated joint [N·m·s/rad].
+        encoder_noise: σ of the encoders [rad] (:mod:`wbc.simulation.measurement`).
+        encoder_resolution: Quantum of the encoders [rad] (0: none).
+        velocity_noise: σ of the joint velocity measurement [rad/s].
+        base_position_noise: σ of the base position estimate, world axes [m].
+        base_orientation_noise: σ of the base orientation estimate, LOCAL axes [rad].
+        base_velocity_noise: σ of the base twist estimate, LOCAL frame [m/s, rad/s].
+        ft_force_noise: σ of the feet F/T sensors' forces [N].
+        ft_torque_noise: σ of their torques [N·m].
+        ft_force_bias: Their constant force biases are uniform in [−β, β] per axis [N].
+        ft_torque_bias: The same for torques [N·m].
+        delay_ticks: Control periods between measuring and actuating.
+        error_seed: Seed of the random model errors, gain factors, noise and biases.
     """
 
     robot: str = "icub"
@@ -121,14 +157,33 @@ class BalanceSpec:
     noise_v: float = 0.0
     momentum_gain_scale: float = 1.0
     posture_gain_scale: float = 1.0
+    mass_spread: float = 0.0
+    body_com_offsets: tuple[tuple[str, float, float, float], ...] = ()
+    torque_lag: float = 0.0
+    gain_spread: float = 0.0
+    coulomb_friction: float = 0.0
+    viscous_friction: float = 0.0
+    encoder_noise: float = 0.0
+    encoder_resolution: float = 0.0
+    velocity_noise: float = 0.0
+    base_position_noise: float = 0.0
+    base_orientation_noise: float = 0.0
+    base_velocity_noise: float = 0.0
+    ft_force_noise: float = 0.0
+    ft_torque_noise: float = 0.0
+    ft_force_bias: float = 0.0
+    ft_torque_bias: float = 0.0
+    delay_ticks: int = 0
+    error_seed: int = 0
 
     def __post_init__(self) -> None:
-        """Check every field (types, ranges); lists of 3 numbers become tuples.
+        """Check every field (types, ranges); lists of numbers become tuples.
 
         Raises:
             InvalidParameter: A number that is not a finite number (a bool or a string is
-                not one) or is out of range, a seed that is not an integer >= 0, a name that
-                is not a string, or more than :data:`MAX_TICKS` control periods.
+                not one) or is out of range, a seed or tick count that is not an integer
+                >= 0, a name that is not a string, a malformed ``body_com_offsets``, or more
+                than :data:`MAX_TICKS` control periods.
             ChoiceError: An option that is not one of its choices.
         """
         for name in ("robot", "push_frame"):
@@ -147,6 +202,11 @@ class BalanceSpec:
             value = getattr(self, name)
             if not isinstance(value, str) or value not in choices:
                 raise ChoiceError(name, str(value), choices)
+        object.__setattr__(self, "body_com_offsets", check_body_com_offsets(self.body_com_offsets))
+        for name in ("delay_ticks", "error_seed"):
+            require_integer(name, getattr(self, name), low=0)
+        if not 0.0 <= require_number("mass_spread", self.mass_spread) < 1.0:
+            raise InvalidParameter("mass_spread", self.mass_spread, "must be in [0, 1)")
         for name in ("push_force", "com_error"):
             value = getattr(self, name)
             if isinstance(value, str) or not isinstance(value, list | tuple | np.ndarray):
@@ -165,6 +225,7 @@ class BalanceSpec:
             ("noise_v", 0.0, False),
             ("momentum_gain_scale", 0.0, True),
             ("posture_gain_scale", 0.0, True),
+            *((name, 0.0, False) for name in HARDWARE_FIELDS),
         ):
             value = require_number(name, getattr(self, name))
             if not (value > low if strict else value >= low):
@@ -201,15 +262,34 @@ class BalanceResult:
     Attributes:
         com_rms_m: RMS of ‖x_com − x_com^d‖ after the first period [m].
         com_max_m: Max of the same [m].
+        true_com_error_max_m: Max over t ≥ :data:`TRUE_COM_ERROR_FROM_S` of ‖c − x_com^d‖,
+            c the CoM of the true model at the true state and x_com^d the commanded
+            reference, world frame, *not* shifted by the controller's model error [m]
+            (None when the run is shorter).
         joint_error_max_rad: Max ‖q_a − q_a^d‖ over the run [rad].
         momentum_error_max: Max ‖H̃‖ over the run.
-        fell: The CoM dropped by more than 30 % of its initial height.
-        diverged: The simulation blew up, or the joint error exceeded 1 rad.
-        diverged_at_s: Time of divergence [s], or None.
+        fell: The robot fell (:mod:`wbc.experiments.outcomes`: CoM or base dropped, a stance
+            sole lost, a non-foot body on the ground); the run stops there.
+        fell_at_s: Time of the fall [s], or None.
+        fall_cause: ``"com_drop"``, ``"base_drop"``, ``"contact_lost"``,
+            ``"body_on_ground"``, or ``""``.
+        diverged: The simulation blew up (non-finite state or runaway velocity).
+        diverged_at_s: Time of the blow-up [s], or None.
+        joint_error_stop: The joint error passed 1 rad (the controller lost its posture); the
+            run went on for ``outcomes.FALL_WATCH_S`` to see a fall, then stopped.
+        joint_error_stop_at_s: When the joint error passed 1 rad [s], or None.
         qp_status_counts: Number of ticks per QP status.
+        qp_iterations_max: Most QP solver iterations in one tick (hard plus soft solve).
+        joint_position_margin_min_rad: Closest approach of an actuated joint to its URDF
+            position limits over the run [rad] (negative: a limit was passed).
+        joint_velocity_ratio_max: Largest |q̇_j| / q̇_max,j over the run [-] (URDF limits).
         foot_slip_max_m: Largest horizontal displacement of a stance sole [m].
         foot_lift_max_m: Largest height of a stance sole's origin above its start [m].
+        contact_unconverged_steps: Periods whose frictional contact solve (ADMM) did not
+            meet its tolerances (:attr:`wbc.Simulator.contact_converged`; 0 for ``rigid``).
         tick_median_us: Median controller tick [µs].
+        tick_p999_us: 99.9th percentile of the controller tick [µs] (machine-dependent).
+        tick_max_us: Worst controller tick [µs] (machine-dependent: includes descheduling).
         realtime_factor: Simulated time over wall-clock time of the closed loop.
         duration_s: Simulated time actually run [s].
         spec: The experiment.
@@ -217,30 +297,42 @@ class BalanceResult:
 
     com_rms_m: float
     com_max_m: float
+    true_com_error_max_m: float | None
     joint_error_max_rad: float
     momentum_error_max: float
     fell: bool
+    fell_at_s: float | None
+    fall_cause: str
     diverged: bool
     diverged_at_s: float | None
+    joint_error_stop: bool
+    joint_error_stop_at_s: float | None
     qp_status_counts: dict[str, int]
+    qp_iterations_max: int
+    joint_position_margin_min_rad: float
+    joint_velocity_ratio_max: float
     foot_slip_max_m: float
     foot_lift_max_m: float
+    contact_unconverged_steps: int
     tick_median_us: float
+    tick_p999_us: float
+    tick_max_us: float
     realtime_factor: float
     duration_s: float
     spec: dict[str, Any]
     series: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
+    @property
+    def bounded(self) -> bool:
+        """Neither fell, diverged nor stopped on the joint error."""
+        return not (self.fell or self.diverged or self.joint_error_stop)
+
     def to_json(self) -> dict[str, Any]:
-        """The metrics as JSON-ready values (no time series)."""
+        """The metrics as JSON-ready values (no time series), with ``bounded``."""
         out = asdict(self)
         out.pop("series")
+        out["bounded"] = self.bounded
         return out
-
-
-def _contacts(robot: Robot, which: str) -> tuple[str, ...]:
-    names = list(robot.contacts)
-    return tuple(names) if which == "two-feet" else (names[0],)
 
 
 def load_spec_robot(spec: BalanceSpec, **options: Any) -> Robot:
@@ -279,12 +371,19 @@ def controller_robot_for(spec: BalanceSpec, robot: Robot) -> Robot:
     the CoM of one body moved by c_j ← c_j + R_j(q0)ᵀ δ M / m_j (δ = ``com_error`` in world
     axes, M and m_j the controller's total and body masses, R_j the body's orientation at the
     standing configuration ``robot.q0``), so that the controller's whole-body CoM at q0 is the
-    true one (scaled masses do not move it) plus δ.
+    true one (scaled masses do not move it) plus δ. Between the two, the random per-link mass
+    factors (``mass_spread``) and the per-body CoM offsets (``body_com_offsets``) are applied
+    (:func:`wbc.experiments.hardware.perturb_bodies`).
 
     Raises:
         FrameNotFound: ``com_error_link`` is not a frame of the model.
     """
-    if spec.mass_error == 0.0 and not any(spec.com_error):
+    if (
+        spec.mass_error == 0.0
+        and not any(spec.com_error)
+        and spec.mass_spread == 0.0
+        and not spec.body_com_offsets
+    ):
         return robot
     model = pin.Model(robot.model)
     scale = 1.0 + spec.mass_error
@@ -295,6 +394,7 @@ def controller_robot_for(spec: BalanceSpec, robot: Robot) -> Robot:
         inertia.mass = inertia.mass * scale
         inertia.inertia = inertia.inertia * scale
         model.inertias[j] = inertia
+    perturb_bodies(robot, model, spec.mass_spread, spec.body_com_offsets, spec.error_seed)
     if any(spec.com_error):
         if spec.com_error_link is None:
             body = _heaviest_body(model)
@@ -353,13 +453,14 @@ def run_balance(
         progress: Progress bar (None: on a terminal for runs of 3 s or more).
     """
     robot = robot if robot is not None else build_robot_for(spec)
-    contacts = _contacts(robot, spec.contacts)
+    contacts = robot.contact_set(spec.contacts)
     steered = spec.elastic_ankles is not None and spec.elastic_law == "rigid-equivalent"
     # the rigid-equivalent law controls the rigid robot (the link side, exactly: massless rotors)
     modelled = load_spec_robot(spec, geometry=False) if steered else robot
     believed = controller_robot_for(spec, modelled)
     noisy = spec.noise_q > 0 or spec.noise_v > 0
-    measured_true = believed is modelled and not noisy
+    sensed = not measurement_model_for(spec).ideal
+    measured_true = believed is modelled and not noisy and not sensed
     rng = np.random.default_rng([0 if spec.seed is None else spec.seed, 1])
     reference = (
         Sinusoid(amplitude=spec.amplitude, frequency=spec.frequency, axis=spec.axis)
@@ -384,6 +485,8 @@ def run_balance(
         q0=controller.q_desired,
         contacts=contacts,
         clip_torques=not welded,
+        actuator=actuator_model_for(spec),
+        measurement=measurement_model_for(spec),
     )
     if spec.seed is not None:
         sim.reset(seed=spec.seed)
@@ -401,16 +504,23 @@ def run_balance(
     n = max(1, round(spec.duration / spec.dt))
     period_ticks = round(1.0 / (spec.frequency * spec.dt)) if spec.amplitude > 0 else 0
     com_err = np.zeros(n)
+    true_com_err = np.zeros(n)
     joint_err = np.zeros(n)
     mom_err = np.zeros(n)
     ticks = np.zeros(n)
     com_z = np.zeros(n)
+    iterations = np.zeros(n, dtype=int)
     statuses: Counter[str] = Counter()
+    falls = FallDetector(robot, contacts, sim.q)
+    limits = LimitMonitor(robot)
+    fell_at: float | None = None
+    fall_cause = ""
+    joint_stop_at: float | None = None
     model, data = robot.model, robot.model.createData()
     feet_ids = [robot.contact(c).frame_id for c in contacts]
     pin.framesForwardKinematics(model, data, sim.q)
     feet0 = [data.oMf[f].translation.copy() for f in feet_ids]
-    slip = lift = 0.0
+    extremes = {"slip": 0.0, "lift": 0.0}
     series: dict[str, list[Any]] = {
         k: []
         for k in (
@@ -425,84 +535,113 @@ def run_balance(
         )
     }
     diverged_at = None
-    k = 0
-    bar = progress_bar(progress, spec.duration, desc="balance")
+    ran = 0  # periods measured
+    unconverged = 0
+
+    def measure(t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # the simulator's sensor model first (if any), then the spec's Gaussian noise on the
+        # tangent space (q ⊕ n) and on the velocity
+        if sensed:
+            measured = sim.measure()
+            q, v = measured.q, measured.v
+        q_meas = pin.integrate(model, q, spec.noise_q * rng.standard_normal(model.nv))
+        return q_meas, v + spec.noise_v * rng.standard_normal(model.nv)
+
+    def metrics(tick: Tick) -> bool:
+        nonlocal ran, unconverged, fell_at, fall_cause, joint_stop_at
+        k, q, status = tick.k, tick.q, tick.status
+        statuses[status.qp_status] += 1
+        if measured_true:
+            com_err[k] = np.linalg.norm(status.com_error)
+            true_com_err[k] = com_err[k]
+            joint_err[k] = np.linalg.norm(status.joint_error)
+            com_z[k] = status.com[2]
+        else:  # the errors of the true state, with the true model
+            com = pin.centerOfMass(model, data, q)
+            com_ref = status.com - status.com_error - com_offset
+            com_err[k] = np.linalg.norm(com - com_ref)
+            true_com_err[k] = np.linalg.norm(com - (status.com - status.com_error))
+            q_err = status.joint_error + (q[actuated_q] - tick.q_measured[actuated_q])
+            joint_err[k] = np.linalg.norm(q_err)
+            com_z[k] = com[2]
+        mom_err[k] = np.linalg.norm(status.momentum_error)
+        ticks[k] = status.tick_time
+        iterations[k] = status.iterations
+        limits.update(q, tick.v)
+        unconverged += not sim.contact_converged
+        if k % 10 == 0:
+            pin.framesForwardKinematics(model, data, sim.q)
+            for f, p0 in zip(feet_ids, feet0, strict=True):
+                d = data.oMf[f].translation - p0
+                extremes["slip"] = max(extremes["slip"], float(np.hypot(d[0], d[1])))
+                extremes["lift"] = max(extremes["lift"], float(d[2]))
+        if keep_series:
+            series["time"].append(tick.t)
+            series["q"].append(q.copy())
+            series["com"].append(status.com.copy())
+            series["com_ref"].append(status.com - status.com_error)
+            series["tau"].append(tick.tau.copy())
+            series["joint_error_norm"].append(joint_err[k])
+            series["wrenches"].append(sim.contact_wrenches_array.copy())
+            series["momentum_error_norm"].append(mom_err[k])
+        if viewer is not None:
+            viewer.display(
+                q,
+                tick.t,
+                com_ref=status.com - status.com_error,
+                contact_forces=sim.contact_wrenches,
+            )
+        ran = k + 1
+        if k % 10 == 0 or falls.com_dropped(com_z[k]):
+            fall_cause = falls.check(q)
+            if fall_cause:
+                fell_at = tick.t
+                return True
+        if joint_stop_at is None and joint_err[k] > JOINT_ERROR_STOP_RAD:
+            joint_stop_at = tick.t
+        return joint_stop_at is not None and tick.t >= joint_stop_at + FALL_WATCH_S
+
     start = time.perf_counter()
     try:
-        for k in range(n):
-            t, q, v = sim.time, sim.q, sim.v
-            q_meas, v_meas = q, v
-            if noisy:
-                q_meas = pin.integrate(model, q, spec.noise_q * rng.standard_normal(model.nv))
-                v_meas = v + spec.noise_v * rng.standard_normal(model.nv)
-            tau = controller.compute(t, q_meas, v_meas)
-            status = controller.status
-            sim.actuate(tau)
-            statuses[status.qp_status] += 1
-            if measured_true:
-                com_err[k] = np.linalg.norm(status.com_error)
-                joint_err[k] = np.linalg.norm(status.joint_error)
-                com_z[k] = status.com[2]
-            else:  # the errors of the true state, with the true model
-                com = pin.centerOfMass(model, data, q)
-                com_ref = status.com - status.com_error - com_offset
-                com_err[k] = np.linalg.norm(com - com_ref)
-                q_err = status.joint_error + (q[actuated_q] - q_meas[actuated_q])
-                joint_err[k] = np.linalg.norm(q_err)
-                com_z[k] = com[2]
-            mom_err[k] = np.linalg.norm(status.momentum_error)
-            ticks[k] = status.tick_time
-            if k % 10 == 0:
-                pin.framesForwardKinematics(model, data, sim.q)
-                for f, p0 in zip(feet_ids, feet0, strict=True):
-                    d = data.oMf[f].translation - p0
-                    slip = max(slip, float(np.hypot(d[0], d[1])))
-                    lift = max(lift, float(d[2]))
-            if keep_series:
-                series["time"].append(t)
-                series["q"].append(q.copy())
-                series["com"].append(status.com.copy())
-                series["com_ref"].append(status.com - status.com_error)
-                series["tau"].append(tau.copy())
-                series["joint_error_norm"].append(joint_err[k])
-                series["wrenches"].append(sim.contact_wrenches_array.copy())
-                series["momentum_error_norm"].append(mom_err[k])
-            if viewer is not None:
-                viewer.display(
-                    q,
-                    t,
-                    com_ref=status.com - status.com_error,
-                    contact_forces=sim.contact_wrenches,
-                )
-            if bar is not None and k % 100 == 99:
-                bar.n = round(sim.time, 3)
-                bar.set_postfix_str(f"RTF={sim.time / (time.perf_counter() - start):.2f}")
-            if joint_err[k] > 1.0:
-                diverged_at = t
-                k += 1
-                break
-        else:
-            k = n
+        run(
+            sim,
+            controller,
+            spec.duration,
+            log=False,
+            callbacks=[metrics],
+            progress=progress,
+            measure=measure if noisy else None,  # else sim.measure() when sensed
+            label="balance",
+        )
     except SimulationDiverged as err:
         diverged_at = err.time
-    finally:
-        if bar is not None:
-            bar.close()
     wall = time.perf_counter() - start
-    ran = max(k, 1)
+    ran = max(ran, 1)
     settled = com_err[period_ticks:ran] if ran > period_ticks else com_err[:ran]
+    late = round(TRUE_COM_ERROR_FROM_S / spec.dt)
     return BalanceResult(
         com_rms_m=float(np.sqrt(np.mean(settled**2))),
+        true_com_error_max_m=float(true_com_err[late:ran].max()) if ran > late else None,
         com_max_m=float(settled.max()),
         joint_error_max_rad=float(joint_err[:ran].max()),
         momentum_error_max=float(mom_err[:ran].max()),
-        fell=bool(com_z[:ran].min() < 0.7 * com_z[0]),
+        fell=fell_at is not None,
+        fell_at_s=fell_at,
+        fall_cause=fall_cause,
         diverged=diverged_at is not None,
         diverged_at_s=diverged_at,
+        joint_error_stop=joint_stop_at is not None,
+        joint_error_stop_at_s=joint_stop_at,
         qp_status_counts=dict(statuses),
-        foot_slip_max_m=slip,
-        foot_lift_max_m=lift,
+        qp_iterations_max=int(iterations[:ran].max()),
+        joint_position_margin_min_rad=limits.position_margin_min,
+        joint_velocity_ratio_max=limits.velocity_ratio_max,
+        foot_slip_max_m=extremes["slip"],
+        foot_lift_max_m=extremes["lift"],
+        contact_unconverged_steps=unconverged,
         tick_median_us=float(np.median(ticks[:ran]) * 1e6),
+        tick_p999_us=float(np.percentile(ticks[:ran], 99.9) * 1e6),
+        tick_max_us=float(ticks[:ran].max() * 1e6),
         realtime_factor=float(ran * spec.dt / wall) if wall > 0 else math.inf,
         duration_s=float(ran * spec.dt),
         spec=asdict(spec),

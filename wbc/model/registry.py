@@ -8,7 +8,7 @@ from typing import Any
 
 from ..exceptions import RobotNotFound
 from ..resources import data_dir, example_robot_data_dir
-from ..validation import read_toml
+from ..validation import Table, read_toml
 
 _ERD = "example-robot-data:"
 
@@ -24,6 +24,24 @@ class ContactSpec:
     friction: float
     torsional_friction: float
     mesh: str = ""
+
+
+@dataclass(frozen=True)
+class FrameSpec:
+    """A frame declared on a body of the URDF (e.g. a sole under an ankle link).
+
+    Attributes:
+        name: Frame name (must not exist in the URDF).
+        parent: The URDF link (body) it is attached to.
+        xyz: Its origin in the parent link's frame [m], shape (3,).
+        rpy: Its orientation relative to the parent link, roll-pitch-yaw [rad] (URDF
+            convention: R = Rz(yaw) Ry(pitch) Rx(roll)).
+    """
+
+    name: str
+    parent: str
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -47,6 +65,13 @@ class RobotSpec:
         gains: Gain presets declared for the robot (see :mod:`wbc.controllers.gains`).
         joint_groups: Named groups of joints used by the gain presets.
         contact_legs: The joint group (leg) that carries each contact.
+        frames: Frames added to the URDF's bodies (``[frames.<name>]``: parent, xyz, rpy).
+        standing_posture_deg: Reference posture of the two-feet standing configuration,
+            joint name → angle [deg], over the SRDF state (or the neutral configuration);
+            the standing solver makes it exact (soles flat, CoM over the support).
+        mirror_prefixes: (left, right) joint-name prefixes, e.g. ("l_", "r_"): the standing
+            posture on the second contact is the mirror image of ``one_foot_posture_deg``
+            (see :func:`wbc.model.mirror.mirror_posture`); empty: no mirror declared.
         file: The TOML file this was read from.
     """
 
@@ -65,6 +90,9 @@ class RobotSpec:
         default_factory=dict, hash=False, compare=False
     )
     contact_legs: dict[str, str] = field(default_factory=dict, hash=False, compare=False)
+    frames: tuple[FrameSpec, ...] = ()
+    standing_posture_deg: dict[str, float] = field(default_factory=dict, hash=False, compare=False)
+    mirror_prefixes: tuple[str, ...] = ()
     file: str = ""
 
     def resolve(self, location: str) -> Path:
@@ -105,8 +133,12 @@ _KEYS = (
     "gains",
     "joint_groups",
     "contact_legs",
+    "frames",
+    "standing_posture_deg",
+    "mirror_prefixes",
 )
 _CONTACT_KEYS = ("frame", "x", "y", "friction", "torsional_friction", "mesh")
+_FRAME_KEYS = ("parent", "xyz", "rpy")
 
 
 def list_robots() -> list[str]:
@@ -167,8 +199,17 @@ def read_robot_spec(path: str | Path) -> RobotSpec:
             "declare either one_foot_posture_deg (the swing foot goes where the posture puts "
             "it) or swing_foot_lift (both soles flat), not both",
         )
-    posture = doc.table("one_foot_posture_deg")
-    one_foot = {joint: posture.number(joint) for joint in posture}
+    one_foot = _posture_table(doc, "one_foot_posture_deg")
+    standing = _posture_table(doc, "standing_posture_deg")
+    declared_frames = doc.table("frames")
+    frames = tuple(_frame_spec(declared_frames, n) for n in declared_frames)
+    mirror = doc.strings("mirror_prefixes", ())
+    if len(mirror) not in (0, 2) or not all(mirror) or len(set(mirror)) != len(mirror):
+        raise doc.error(
+            "mirror_prefixes",
+            'two different non-empty strings (left, right), e.g. ["l_", "r_"]',
+            list(mirror),
+        )
     groups = doc.table("joint_groups")
     legs = doc.table("contact_legs")
     doc.table("gains")  # its content is checked by wbc.controllers.gains
@@ -187,5 +228,28 @@ def read_robot_spec(path: str | Path) -> RobotSpec:
         gains=dict(doc.raw("gains", {})),
         joint_groups={k: groups.strings(k) for k in groups},
         contact_legs={k: legs.string(k) for k in legs},
+        frames=frames,
+        standing_posture_deg=standing,
+        mirror_prefixes=mirror,
         file=str(path),
+    )
+
+
+def _posture_table(doc: Table, key: str) -> dict[str, float]:
+    """A ``joint = angle [deg]`` table, every angle a finite number."""
+    posture = doc.table(key)
+    return {joint: posture.number(joint) for joint in posture}
+
+
+def _frame_spec(frames: Table, name: str) -> FrameSpec:
+    """The ``[frames.<name>]`` table: parent link, xyz [m], rpy [rad]."""
+    table = frames.table(name)
+    table.check_keys(_FRAME_KEYS, required=("parent",))
+    xyz = table.numbers("xyz", (0.0, 0.0, 0.0), length=3)
+    rpy = table.numbers("rpy", (0.0, 0.0, 0.0), length=3)
+    return FrameSpec(
+        name=name,
+        parent=table.string("parent"),
+        xyz=(xyz[0], xyz[1], xyz[2]),
+        rpy=(rpy[0], rpy[1], rpy[2]),
     )

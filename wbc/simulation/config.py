@@ -19,7 +19,7 @@ see :mod:`wbc.simulation.expressions`)::
     gravity = [0, 0, -9.81]           # optional [m/s²]
 
     [initial_state]
-    configuration = "q0"              # q0 | q0_left_foot | a list of nq numbers
+    configuration = "q0"              # q0 | q0_left_foot | q0_right_foot | nq numbers
     velocity = [...]                  # optional, nv numbers
     seed = 1                          # optional random joint perturbation (Simulator.reset)
 
@@ -122,8 +122,10 @@ def load_simulation(path: str | Path) -> Simulator:
         options["gravity"] = sim_table.numbers("gravity", length=3, expression=expr)
     configuration = init.raw("configuration", "q0")
     if isinstance(configuration, str):
-        if configuration not in ("q0", "q0_left_foot"):
-            raise init.error("configuration", "'q0', 'q0_left_foot' or a list", configuration)
+        if configuration not in ("q0", "q0_left_foot", "q0_right_foot"):
+            raise init.error(
+                "configuration", "'q0', 'q0_left_foot', 'q0_right_foot' or a list", configuration
+            )
         q0 = getattr(robot, configuration)
         if q0 is None:
             raise init.fail("configuration", f"robot {robot.name!r} has no {configuration}")
