@@ -60,6 +60,15 @@ def test_bad_hardware_fields_raise(icub):
         {"delay_ticks": 0.5},
         {"encoder_noise": float("nan")},
         {"body_com_offsets": [["chest", 0.0, 0.0]]},
+        {"body_com_offsets": [["chest", "0.01", 0.0, 0.0]]},  # text is not a number
+        {"body_com_offsets": [["chest", True, 0.0, 0.0]]},  # nor is a bool
+        {"body_com_offsets": [[3, 0.0, 0.0, 0.0]]},
+        {"body_com_offsets": "chest"},
+        {"mass_spread": "0.1"},
+        {"delay_ticks": True},
+        {"error_seed": -1},
+        {"torque_lag": True},
+        {"ft_force_noise": "1"},
     ):
         with pytest.raises(InvalidParameter):
             BalanceSpec(**kwargs)

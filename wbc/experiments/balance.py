@@ -29,10 +29,18 @@ import pinocchio as pin
 from ..controllers.gains import BalanceGains, resolve_gains
 from ..controllers.momentum_balance_controller import LAWS, momentum_balance
 from ..controllers.series_elastic import SeriesElasticController
-from ..exceptions import ChoiceError, InvalidParameter, SimulationDiverged
+from ..exceptions import (
+    ChoiceError,
+    InvalidParameter,
+    SimulationDiverged,
+    require_integer,
+    require_number,
+    require_positive,
+    require_seed,
+)
 from ..model.loading import load_robot
 from ..model.robot import CONTACT_SETS, Robot
-from ..references.com_trajectories import Constant, Sinusoid
+from ..references.com_trajectories import FREQUENCY_RANGE, Constant, Sinusoid
 from ..simulation.run import Tick, run
 from ..simulation.simulator import Simulator
 from .hardware import (
@@ -44,6 +52,10 @@ from .hardware import (
 )
 from .outcomes import FALL_WATCH_S, JOINT_ERROR_STOP_RAD, FallDetector, LimitMonitor
 
+#: Accepted control periods [s] of a balancing run.
+DT_RANGE = (1e-7, 1.0)
+#: Most control periods (duration / dt) of one run: its metrics are arrays of that length.
+MAX_TICKS = 10**7
 TRUE_COM_ERROR_FROM_S = 5.0
 """Start of the window of ``true_com_error_max_m`` [s] (after the transient)."""
 SIMULATORS = ("rigid", "frictional", "mujoco")
@@ -55,7 +67,9 @@ class BalanceSpec:
     """A balancing experiment.
 
     Attributes:
-        robot: Registry name.
+        robot: Registry name (a registry key, never a path: see ``robot_file``).
+        robot_file: A robot declaration file (``robots/*.toml`` format) to use instead of
+            the registry robot ``robot``; None: the registry's.
         contacts: ``"two-feet"``, ``"left-foot"`` or ``"right-foot"``
             (:data:`wbc.model.robot.CONTACT_SETS`).
         law: ``"default"``, ``"classical"`` or ``"lemma2"``.
@@ -121,6 +135,7 @@ class BalanceSpec:
     """
 
     robot: str = "icub"
+    robot_file: str | None = None
     contacts: str = "two-feet"
     law: str = "default"
     gains: str | None = None
@@ -164,23 +179,47 @@ class BalanceSpec:
     error_seed: int = 0
 
     def __post_init__(self) -> None:
+        """Check every field (types, ranges); lists of numbers become tuples.
+
+        Raises:
+            InvalidParameter: A number that is not a finite number (a bool or a string is
+                not one) or is out of range, a seed or tick count that is not an integer
+                >= 0, a name that is not a string, a malformed ``body_com_offsets``, or more
+                than :data:`MAX_TICKS` control periods.
+            ChoiceError: An option that is not one of its choices.
+        """
+        for name in ("robot", "push_frame"):
+            if not isinstance(getattr(self, name), str):
+                raise InvalidParameter(name, getattr(self, name), "must be a name (a string)")
+        for name in ("gains", "com_error_link", "robot_file"):
+            if getattr(self, name) is not None and not isinstance(getattr(self, name), str):
+                raise InvalidParameter(name, getattr(self, name), "must be None or a string")
+        for name, choices in (
+            ("contacts", CONTACT_SETS),
+            ("sim", SIMULATORS),
+            ("law", LAWS),
+            ("elastic_law", ELASTIC_LAWS),
+            ("axis", ("x", "y", "z")),
+        ):
+            value = getattr(self, name)
+            if not isinstance(value, str) or value not in choices:
+                raise ChoiceError(name, str(value), choices)
         object.__setattr__(self, "body_com_offsets", check_body_com_offsets(self.body_com_offsets))
         for name in ("delay_ticks", "error_seed"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                raise InvalidParameter(name, value, "must be an integer >= 0")
-        if not 0.0 <= self.mass_spread < 1.0:
+            require_integer(name, getattr(self, name), low=0)
+        if not 0.0 <= require_number("mass_spread", self.mass_spread) < 1.0:
             raise InvalidParameter("mass_spread", self.mass_spread, "must be in [0, 1)")
         for name in ("push_force", "com_error"):
             value = getattr(self, name)
-            try:
-                vec = tuple(float(x) for x in value)
-            except (TypeError, ValueError) as err:
-                raise InvalidParameter(name, value, "must be 3 numbers") from err
-            if len(vec) != 3 or not all(math.isfinite(x) for x in vec):
+            if isinstance(value, str) or not isinstance(value, list | tuple | np.ndarray):
+                raise InvalidParameter(name, value, "must be 3 numbers")
+            vec = tuple(require_number(name, x) for x in value)
+            if len(vec) != 3:
                 raise InvalidParameter(name, value, "must be 3 finite numbers")
             object.__setattr__(self, name, vec)  # lists (TOML, JSON) become hashable tuples
         for name, low, strict in (
+            ("amplitude", 0.0, False),
+            ("duration", 0.0, True),
             ("push_start", 0.0, False),
             ("push_duration", 0.0, True),
             ("mass_error", -1.0, True),
@@ -190,35 +229,32 @@ class BalanceSpec:
             ("posture_gain_scale", 0.0, True),
             *((name, 0.0, False) for name in HARDWARE_FIELDS),
         ):
-            value = getattr(self, name)
-            ok = (
-                isinstance(value, int | float)
-                and not isinstance(value, bool)
-                and math.isfinite(value)
-                and (value > low if strict else value >= low)
-            )
-            if not ok:
+            value = require_number(name, getattr(self, name))
+            if not (value > low if strict else value >= low):
                 raise InvalidParameter(
                     name, value, f"must be a finite number {'>' if strict else '>='} {low:g}"
                 )
-        if self.contacts not in CONTACT_SETS:
-            raise ChoiceError("contacts", self.contacts, CONTACT_SETS)
-        if self.sim not in SIMULATORS:
-            raise ChoiceError("sim", self.sim, SIMULATORS)
-        if self.law not in LAWS:
-            raise ChoiceError("law", self.law, LAWS)
-        if self.elastic_law not in ELASTIC_LAWS:
-            raise ChoiceError("elastic_law", self.elastic_law, ELASTIC_LAWS)
-        for name in ("amplitude", "frequency", "duration", "dt"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value)):
-                raise InvalidParameter(name, value, "must be a finite number")
-        if self.duration <= 0 or self.dt <= 0 or self.frequency <= 0 or self.amplitude < 0:
+        low, high = FREQUENCY_RANGE
+        if not low <= require_number("frequency", self.frequency) <= high:
             raise InvalidParameter(
-                "duration/dt/frequency/amplitude",
-                (self.duration, self.dt, self.frequency, self.amplitude),
-                "duration, dt and frequency must be > 0 and amplitude >= 0",
+                "frequency", self.frequency, f"must be in [{low:g}, {high:g}] Hz"
             )
+        low, high = DT_RANGE
+        if not low <= require_number("dt", self.dt) <= high:
+            raise InvalidParameter("dt", self.dt, f"must be in [{low:g}, {high:g}] s")
+        if self.frequency > 0.5 / self.dt:
+            raise InvalidParameter(
+                "frequency",
+                self.frequency,
+                f"must be at most the Nyquist frequency 1/(2 dt) = {0.5 / self.dt:g} Hz",
+            )
+        if self.duration / self.dt > MAX_TICKS:
+            raise InvalidParameter(
+                "duration", self.duration, f"at most {MAX_TICKS:g} control periods of dt"
+            )
+        require_seed("seed", self.seed)
+        if self.elastic_ankles is not None:
+            require_positive("elastic_ankles", self.elastic_ankles)
 
 
 @dataclass
@@ -301,17 +337,29 @@ class BalanceResult:
         return out
 
 
+def load_spec_robot(spec: BalanceSpec, **options: Any) -> Robot:
+    """The spec's rigid robot: the registry's ``robot``, or the declaration ``robot_file``.
+
+    Args:
+        spec: The experiment.
+        **options: For :func:`wbc.load_robot` (``geometry``, ``elastic``, ...).
+    """
+    if spec.robot_file is not None:
+        return load_robot(path=spec.robot_file, **options)
+    return load_robot(spec.robot, **options)
+
+
 def build_robot_for(spec: BalanceSpec, geometry: bool = False) -> Robot:
     """Load the spec's robot, with series-elastic ankles when asked."""
     if spec.elastic_ankles is None:
-        return load_robot(spec.robot, geometry=geometry)
+        return load_spec_robot(spec, geometry=geometry)
     from ..model.elastic import SeriesElastic
 
-    joints = [j for j in load_robot(spec.robot, geometry=False).actuated_joints if "ankle" in j]
+    joints = [j for j in load_spec_robot(spec, geometry=False).actuated_joints if "ankle" in j]
     pitch = [j for j in joints if "pitch" in j] or joints[:2]
     k = float(spec.elastic_ankles)
     additions = [SeriesElastic(j, stiffness=k, damping=0.02 * math.sqrt(k)) for j in pitch]
-    return load_robot(spec.robot, elastic=additions, geometry=geometry)
+    return load_spec_robot(spec, elastic=additions, geometry=geometry)
 
 
 def _heaviest_body(model: pin.Model) -> int:
@@ -410,7 +458,7 @@ def run_balance(
     contacts = robot.contact_set(spec.contacts)
     steered = spec.elastic_ankles is not None and spec.elastic_law == "rigid-equivalent"
     # the rigid-equivalent law controls the rigid robot (the link side, exactly: massless rotors)
-    modelled = load_robot(spec.robot, geometry=False) if steered else robot
+    modelled = load_spec_robot(spec, geometry=False) if steered else robot
     believed = controller_robot_for(spec, modelled)
     noisy = spec.noise_q > 0 or spec.noise_v > 0
     sensed = not measurement_model_for(spec).ideal

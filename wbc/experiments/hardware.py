@@ -8,14 +8,13 @@ controller's model (:func:`perturb_bodies`). All are zero by default: no change.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import InvalidParameter
+from ..exceptions import InvalidParameter, require_number
 from ..model.robot import Robot
 from ..simulation.actuation import ActuatorModel
 from ..simulation.measurement import MeasurementModel
@@ -60,20 +59,19 @@ def check_body_com_offsets(value: Any) -> tuple[tuple[str, float, float, float],
     """``body_com_offsets`` as a hashable tuple of (link, dx, dy, dz) (lists from TOML too).
 
     Raises:
-        InvalidParameter: Not a sequence of [name, x, y, z] with finite numbers.
+        InvalidParameter: Not a list of [name, dx, dy, dz], a name that is not a string, or
+            an offset that is not a finite number (a bool or a string is not one).
     """
+    expected = 'must be [["link", dx, dy, dz], ...] with finite numbers'
+    if not isinstance(value, list | tuple):
+        raise InvalidParameter("body_com_offsets", value, expected)
     out = []
-    try:
-        for entry in value:
-            name, *xyz = entry
-            vec = tuple(float(x) for x in xyz)
-            if not isinstance(name, str) or len(vec) != 3 or not all(map(math.isfinite, vec)):
-                raise ValueError
-            out.append((name, *vec))
-    except (TypeError, ValueError) as err:
-        raise InvalidParameter(
-            "body_com_offsets", value, 'must be [["link", dx, dy, dz], ...] with finite numbers'
-        ) from err
+    for entry in value:
+        if not (isinstance(entry, list | tuple) and len(entry) == 4 and isinstance(entry[0], str)):
+            raise InvalidParameter("body_com_offsets", value, expected)
+        name, dx, dy, dz = entry
+        x, y, z = (require_number(f"body_com_offsets[{name!r}]", d) for d in (dx, dy, dz))
+        out.append((name, x, y, z))
     return tuple(out)
 
 

@@ -2,7 +2,14 @@
 
 from .loading import build_robot, load_robot
 from .mirror import mirror_joint_name, mirror_posture
-from .registry import ContactSpec, FrameSpec, RobotSpec, list_robots, robot_spec
+from .registry import (
+    ContactSpec,
+    FrameSpec,
+    RobotSpec,
+    list_robots,
+    read_robot_spec,
+    robot_spec,
+)
 from .robot import CONTACT_SETS, ContactSurface, ElasticJoint, Robot
 
 __all__ = [
@@ -18,5 +25,6 @@ __all__ = [
     "load_robot",
     "mirror_joint_name",
     "mirror_posture",
+    "read_robot_spec",
     "robot_spec",
 ]
