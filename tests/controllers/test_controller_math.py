@@ -5,6 +5,8 @@ with the feet not accelerating, and (status OK) the momentum change at the rate 
 No simulation: the closed-loop regression runs live elsewhere.
 """
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -148,12 +150,30 @@ def test_moving_reference_tick_is_consistent_with_the_contact_dynamics(robot):
     np.testing.assert_allclose(ctrl.status.com_error, com - x_d, atol=1e-12)
 
 
-def test_torque_limits_are_respected(robot):
-    ctrl = momentum_balance(robot, TWO, "lemma2", torque_limits=True)
-    q, v = perturbed_state(robot, TWO, 4, size=0.03)
+@pytest.mark.parametrize("backend", ["python", pytest.param("kernel", marks=needs_kernels)])
+def test_torque_limits_are_respected(robot, backend):
+    """Limits below what the unlimited tick asks of the ankles bind, and hold.
+
+    Regression for a test that could not fail and did fail: with the URDF limits and a 3 cm
+    perturbation no limit bound (|τ| ≤ 0.97 of them with or without the rows), but the soft
+    QP took 242–253 of its 300 iterations in the compiled tick, so the last bits of its inputs
+    (OpenBLAS's Sandybridge or Katmai kernels instead of Haswell) made it FAILED. Here the hard
+    QP is infeasible (the ankles cannot give what the posture asks), the soft one converges in
+    34–48 iterations (OpenBLAS Haswell, Sandybridge; proxsuite AVX2, SSE2) and keeps the
+    torque rows: proxsuite stops at a primal residual ≤ eps_abs = 1e-9 N·m on them, so 1e-6
+    N·m is round-off room (measured ≤ 1.2e-13); a limit ignored would be exceeded by 43 %.
+    """
+    q, v = perturbed_state(robot, TWO, 4)
+    free = momentum_balance(robot, TWO, "lemma2", backend=backend).compute(0.0, q, v)
+    ankles = [robot.actuated_joints.index(f"{side}_ankle_pitch") for side in "lr"]
+    limits = robot.torque_limits.copy()
+    limits[ankles] = 0.7 * np.abs(free[ankles])
+    limited = dataclasses.replace(robot, torque_limits=limits)
+    ctrl = momentum_balance(limited, TWO, "lemma2", torque_limits=True, backend=backend)
     tau = ctrl.compute(0.0, q, v)
     assert ctrl.status.qp_status in ("OK", "SOFT")
-    assert np.all(np.abs(tau) <= robot.torque_limits + 1e-6)
+    assert np.all(np.abs(tau) <= limits + 1e-6)
+    np.testing.assert_allclose(np.abs(tau[ankles]), limits[ankles], rtol=0, atol=1e-6)
 
 
 # ---------------------------------------------------------------- never non-finite
