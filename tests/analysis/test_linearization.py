@@ -105,7 +105,10 @@ def test_velocity_keeps_the_feet_still_and_is_the_derivative_of_the_configuratio
 @pytest.mark.parametrize("contacts", [ONE, TWO], ids=["one-foot", "two-feet"])
 def test_state_matrix_matches_a_finite_difference_at_another_step(robot, controllers, contacts):
     ctrl = controllers(contacts, "default")
-    lin = linearize(ctrl, eps=1e-6)
+    # The check's error is the two differences' round-off, ∝ 1/step (see FD_STEP in
+    # test_linearization_analytic.py): with A at 1e-6 it was 0.49 of the tolerance on two feet,
+    # at 1e-4 it is 0.017 (0.05 on one foot), the 1e-5 directional difference dominating.
+    lin = linearize(ctrl, eps=1e-4)
     n = lin.n_states
     assert lin.A.shape == (n, n) and n == 2 * lin.basis.shape[1]
     # Kinematic half: d(s)/dt = ṡ exactly.

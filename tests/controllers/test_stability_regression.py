@@ -33,6 +33,13 @@ def golden(key, value, rel=0.05, abs_=1e-6):
 
     When updating, the value must still be a finite float (a NaN or inf golden would make
     every later comparison meaningless), and the file written must read back as measured.
+
+    The tolerances are set by what a regression moves, far above what the arithmetic moves.
+    Eigenvalues: those of a finite-difference Jacobian (FD_STEP) through LAPACK's eig; across
+    OpenBLAS kernels (Haswell, Sandybridge, Katmai) they moved by ≤ 1.5e-8 1/s, and they are
+    within 1.1e-4 (relative) of the golden file, written on another machine with linearize's
+    step 1e-6; 5 % (2 % for the unstable pair) is a 10 % (4 %) gain change, the eigenvalues
+    going as K_d or √K_p. Closed-loop metrics: see each test.
     """
     _measured[key] = value
     if UPDATE:
@@ -58,8 +65,16 @@ def icub():
     return wbc.load_robot("icub", geometry=False)
 
 
+FD_STEP = 1e-4
+"""Finite-difference step of the linearization [rad, rad/s]: its error is round-off ∝ 1/step
+at linearize's default 1e-6 (1.7e-5 of max |A|; 6.5e-8 at 1e-4, truncation appearing at 1e-3,
+see tests/analysis/test_linearization_analytic.py), and the round-off is what moves the three
+zero eigenvalues of the classical law off zero: ≤ 1.4e-4 at 1e-6, ≤ 3e-6 at 1e-4."""
+
+
 def spectrum(robot, contacts, law, gains):
-    return linearize(momentum_balance(robot, contacts, law=law, gains=gains)).eigenvalues
+    controller = momentum_balance(robot, contacts, law=law, gains=gains)
+    return linearize(controller, eps=FD_STEP).eigenvalues
 
 
 # ---------------------------------------------------------------- linearization
@@ -75,6 +90,8 @@ def test_classical_law_with_uniform_gains_is_marginal(icub, contacts):
     at zero (the robot's orientation about the stance foot drifts freely); with uniform
     postural stiffness all others are stable."""
     zeros, rest = _split_zeros(spectrum(icub, contacts, "classical", "uniform"))
+    # the analytic model's zeros are 2e-13 (test_linearization_analytic), these are the FD's
+    # round-off (FD_STEP); a feedback on the integrals would move them to the others' scale
     assert np.abs(zeros).max() < 1e-3
     assert rest.real.max() < -0.1
     key = "one_foot" if len(contacts) == 1 else "two_feet"
@@ -134,6 +151,11 @@ def test_lemma2_perturbed_start_converges(icub, contacts, gains):
     the M̄_j-weighted posture is soft on light joints). Larger starts (1e-2 rad) leave the
     linear range during that transient and diverge."""
     q_err, h_err = _perturbed_run(icub, contacts, "lemma2", gains, 1e-4, 8.0)
+    # measured: the last second's peak 0.11–0.43 of the run's, the final ‖H̃‖ 1e-7–3e-6 of its
+    # peak. A stable loop does not amplify round-off: across OpenBLAS kernels, threads and
+    # proxsuite builds the final error moved by ≤ 2e-4 relative (nava2016, two feet; ≤ 1e-10
+    # on one foot), and by 2.5e-4 from the golden file. 20 % is a 10 % change of K̂_d (the error
+    # decays as exp(−K̂_d t / 2): e^∓0.2 at t = 8 s).
     assert q_err[-1000:].max() < 0.6 * q_err.max()
     assert h_err[-1] < 0.1 * h_err.max()
     key = f"lemma2_{gains}_perturbed_{len(contacts)}_feet_final_joint_error"
@@ -144,6 +166,9 @@ def test_classical_zero_dynamics_do_not_converge(icub):
     """Classical law, uniform gains, one foot: the momentum error vanishes while the posture
     does not come back (the marginal modes): H̃ → 0 does not imply q̃ → 0."""
     q_err, h_err = _perturbed_run(icub, LEFT, "classical", "uniform", 1e-4, 8.0)
+    # measured: final ‖H̃‖ 2e-9 of its peak; the final ‖q̃‖ equal to 1e-12 relative across
+    # OpenBLAS kernels, threads and proxsuite builds (the marginal modes only hold what the
+    # start gave them: no growth, no amplification of round-off)
     assert h_err[-1] < 0.05 * h_err.max()
     assert q_err[-1000:].min() > 0.5 * q_err.max()
     golden("classical_uniform_perturbed_one_foot_final_joint_error", float(q_err[-1]), 0.2)
@@ -174,6 +199,11 @@ def test_classical_law_at_rest_shows_the_papers_unstable_zero_dynamics(icub):
     h_envelope = h_e[:n].reshape(-1, window).max(axis=1)
     t = (np.arange(len(envelope)) + 0.5) * window * sim.dt
     grown = (envelope > 1e3 * envelope[0]) & (envelope < 1e-3)  # above the round-off floor
+    # The start is round-off, so its bits differ between machines: the first windows' peak was
+    # 2.511e-13 (OpenBLAS Haswell) and 2.514e-13 (Sandybridge, Katmai), the exit 6.034 s or
+    # 6.035 s. Only the floor's magnitude matters: the fitted span is ln(1e-6 / floor) / λ ≈ 4 s,
+    # more than 1 s for any floor below 1e-9. The rate is the linearization's whatever the seed:
+    # the fit is 7e-4 (relative) from λ, 5 % is 70 times that.
     assert t[grown][-1] - t[grown][0] > 1.0
     rate = np.polyfit(t[grown], np.log(envelope[grown]), 1)[0]
     assert rate == pytest.approx(lam.real, rel=0.05)

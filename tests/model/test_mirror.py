@@ -123,7 +123,9 @@ def _symmetrized(robot, prefixes):
 
 
 def _spectrum(robot, contact):
-    ev = linearize(momentum_balance(robot, (contact,), law="default")).eigenvalues
+    # step 1e-4, not linearize's 1e-6: see FD_STEP in tests/analysis/test_linearization_analytic.py
+    controller = momentum_balance(robot, (contact,), law="default")
+    ev = linearize(controller, eps=1e-4).eigenvalues
     return np.sort(ev.real)[::-1]
 
 
@@ -136,10 +138,13 @@ def test_right_foot_spectrum_matches_the_left(name, symmetrize):
       foot, −1.047 on the right) because icub_reduced.urdf gives the right leg's links zero
       rotational inertia (the left leg's are 5e-4 to 7e-3 kg·m²). With every body's mass
       distribution averaged with its mirror body's the gap falls to 0.013 1/s;
-    * G1, inertially symmetric as shipped: 0.011 1/s (max Re λ −2.231 and −2.225).
-    The 0.011–0.013 1/s left is the kinematic asymmetry (the stances mirror each other to
-    0.2 mm, 0.02°) amplified by the eigenvalues' sensitivity; 0.03 1/s is 2.5× that (the
-    mirror map itself is guarded by forward kinematics above).
+    * G1, inertially symmetric as shipped: 4e-4 1/s (max Re λ −2.2329 and −2.2325).
+    The 0.013 1/s left on iCub is the kinematic asymmetry (the stances mirror each other to
+    0.2 mm, 0.02°) amplified by the eigenvalues' sensitivity; 0.03 1/s is 2.3× that (the
+    mirror map itself is guarded by forward kinematics above). With linearize's default step
+    1e-6 G1's gap was 0.011 1/s, all of it finite-difference round-off splitting a double root
+    (its rightmost eigenvalues are critically damped pairs): their last bits, not the robot's
+    symmetry, then set the gap. iCub's is the same to 2e-4 at either step and on any BLAS.
     """
     robot = wbc.load_robot(name, geometry=False)
     if symmetrize:

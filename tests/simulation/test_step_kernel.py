@@ -102,7 +102,13 @@ def test_rigid_one_foot_matches_python(kernel, icub):
 def test_frictional_two_feet_matches_python(kernel, icub, substeps):
     """Frictional corners, two feet: agreement within the ADMM tolerance (1e-7) scale."""
     fast, slow = _pair(icub, contact_model="frictional", substeps=substeps)
-    _closed_loop(icub, fast, slow, icub.q0, 200, 1e-7, 1e-5, 1e-4)
+    # Each path's ADMM stops within its relative tolerance 1e-7 of the impulses (≈ m g dt =
+    # 0.28 N·s), which reach the joints through M⁻¹ Jᵀ (‖·‖₂ ≈ 600 at q0): ≈ 1.7e-5 rad/s per
+    # path and step, 2× for the difference. Measured 5.9e-6 (OpenBLAS Haswell kernels) and 7.3e-6
+    # (Sandybridge): a fixed 1e-5 left 1.4× of margin. A contact-model bug (a wrong friction
+    # cone or Delassus matrix) moves the joint rates by 1e-3 or more within a few periods.
+    v_tol = 2 * 1e-7 * icub.mass * 9.81 * fast.dt * 600.0
+    _closed_loop(icub, fast, slow, icub.q0, 200, 1e-7, v_tol, 1e-4)
     assert fast.iterations > 0
     total = sum(w[2] for w in slow.contact_wrenches.values())
     assert total == pytest.approx(icub.mass * 9.81, rel=0.05)
