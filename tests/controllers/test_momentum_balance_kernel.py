@@ -24,6 +24,12 @@ pytestmark = pytest.mark.skipif(
 ONE, TWO = ("l_sole",), ("l_sole", "r_sole")
 DATA_TOLERANCE = 1e-9  # QP data, relative to the largest entry
 TORQUE_TOLERANCE = 1e-7  # torques, relative to max |τ| (QP tolerance-limited)
+# Measured along the runs below (worst case 2-default-frictional), as a fraction of these:
+# data 0.03, torques 0.19 with OpenBLAS's Haswell kernels and proxsuite's AVX2 build in the
+# Python tick; 0.007 and 0.12 with Sandybridge's kernels and proxsuite's SSE2 build (the
+# compiled tick embeds proxsuite built for x86-64, whatever the CPU). The torques are two
+# proxsuite solves stopped at eps_abs = 1e-9 from different warm starts, plus the default
+# law's postural rates (below); the data are assembled in two orders (numpy/BLAS, Eigen).
 
 
 @pytest.fixture(scope="module")
@@ -79,7 +85,9 @@ def test_compiled_tick_matches_the_python_tick(icub, contacts, law, contact_mode
         for name in ("com", "com_error", "joint_error", "momentum_error"):
             np.testing.assert_allclose(getattr(a, name), getattr(b, name), atol=1e-9, err_msg=name)
         # Ḣ* holds L̇_d = J_G^ω ν̇^d, a second finite difference of the postural reference:
-        # round-off in q^d (1e-15 rad) shows there as ≈ 1e-9 (see test_reference_implementation)
+        # round-off in q^d (1e-15..1e-14 rad) shows there as 4 δq / dt² ≈ 1e-9..4e-8, times
+        # ‖J_G^ω‖ (see test_reference_implementation); measured ≤ 1.1e-7 (Haswell), 6.9e-8
+        # (Sandybridge)
         np.testing.assert_allclose(a.momentum_rate_desired, b.momentum_rate_desired, atol=1e-6)
         np.testing.assert_allclose(a.momentum_rate_achieved, b.momentum_rate_achieved, atol=1e-5)
         if i % 50 == 49:
@@ -93,6 +101,8 @@ def test_compiled_tick_matches_the_python_tick(icub, contacts, law, contact_mode
     state_fast, state_plain = fast.posture_reference_state(), plain.posture_reference_state()
     assert (state_fast is None) == (state_plain is None) == (law != "default")
     if state_fast is not None:
+        # (q^d, ν^d, ν̇^d) after 300 warm-started Gauss–Newton steps: δq ≈ 1e-14 rad, so ν̇^d
+        # is within 4 δq / dt² ≈ 4e-8 rad/s²; measured 2.0e-8 (Haswell), 5e-9 (Sandybridge)
         for x, y in zip(state_fast, state_plain, strict=True):
             np.testing.assert_allclose(x, y, atol=1e-7)
 

@@ -28,6 +28,10 @@ States are recorded along closed-loop runs (simulator, CoM sinusoid). Compared o
    2ε = 2e-5 along some wrench directions): we measured ≤ 1.5e-10 on these runs, but up to
    5e-8 on a run that drifts towards divergence (large, fast-changing wrenches). Checks 1 and
    2 (≈ 1e-13 measured) are the ones that do not depend on the solver's tolerance.
+
+Across OpenBLAS's Haswell and Sandybridge kernels and proxsuite's AVX2 and SSE2 builds the
+worst ratios to these tolerances stayed put (two feet, default and classical laws, 500 ticks):
+check 1 6e-4, check 2 6e-4, check 3 0.076, the postural reference 0.07–0.09.
 """
 
 from __future__ import annotations
