@@ -160,6 +160,9 @@ def test_warm_start_gives_the_cold_answer_on_slowly_changing_problems():
         sol_w = warm.solve(prob)
         sol_c = ProxQPSolver(n, m, n_in).solve(prob)
         assert sol_w.found and sol_c.found
+        # two stops at eps_abs = 1e-9 on the KKT residuals from different starts, H's smallest
+        # eigenvalue ≥ 1, its condition ≤ 10, six active bounds at most: measured ≤ 3.6e-8, the
+        # same with proxsuite's SSE2 and AVX2 builds (the solver does not use BLAS)
         np.testing.assert_allclose(sol_w.x, sol_c.x, atol=1e-7)
         assert prob.inequality_violation(sol_w.x) <= 1e-7
         assert prob.equality_residual(sol_w.x) <= 1e-7
