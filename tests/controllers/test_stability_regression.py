@@ -281,7 +281,7 @@ def elastic_run(k, sim, law="rigid-equivalent", duration=30.0):
 
 def assert_balances(result):
     # the golden com_rms of these runs moved by ≤ 6e-8 relative between OpenBLAS kernels and
-    # proxsuite builds (softest springs, k = 10), ≤ 1.2e-7 from the golden file; slip ≤ 3.3e-5 m
+    # proxsuite builds (softest springs, k = 10), and is within 1.2e-7 of the golden file
     assert result.bounded
     assert set(result.qp_status_counts) == {"OK"}
     assert result.com_rms_m < 5e-3
