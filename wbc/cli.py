@@ -179,15 +179,95 @@ def _print_summary(result: Any) -> None:
         print(f"{key:<{width}}  {value}")
 
 
+def _offsets(text: str) -> list[float]:
+    """``a:b:n`` → n offsets evenly spaced from a to b [m] (argparse type)."""
+    try:
+        a, b, n = text.split(":")
+        count = int(n)
+        values = np.linspace(float(a), float(b), count)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(
+            f"expected a:b:n (e.g. -0.1:0.1:21), got {text!r}"
+        ) from err
+    if count < 1 or not np.isfinite(values).all():
+        raise argparse.ArgumentTypeError(f"expected finite a, b and n >= 1, got {text!r}")
+    return [float(v) for v in values]
+
+
+def _cmd_stability_offsets(args: argparse.Namespace, offsets: list[float]) -> int:
+    from .analysis.com_offset import offset_stability, reference_iteration_radius
+    from .model import load_robot
+    from .tasks.posture_reference import POSTURE_GAIN, ComConsistentPosture
+
+    if args.law != "default":
+        print(
+            "wbc: error: --com-offset needs --law default (the other laws have no equilibrium "
+            "with the CoM held away from the nominal posture's)",
+            file=sys.stderr,
+        )
+        return 2
+    robot = load_robot(args.robot, geometry=False)
+    contacts = robot.contact_set(args.contacts)
+    rows: list[dict[str, Any]] = []
+    print(f"{args.robot} {args.contacts} law=default, CoM held at a lateral (y) offset:")
+    print(f"{'offset [m]':>10}  {'max Re λ [1/s]':>14}  {'reference radius':>16}  (α = 1)")
+    for y in offsets:
+        r = offset_stability(
+            robot, contacts, np.array([0.0, y, 0.0]), gains=args.gains, backend=args.backend
+        )
+        plain = ComConsistentPosture(robot, r.nominal, contacts, posture_gain=1.0)
+        plain_radius = reference_iteration_radius(plain, r.equilibrium, r.com_target)
+        rows.append(
+            {
+                "offset_m": y,
+                "max_real": r.max_real,
+                "reference_radius": r.reference_radius,
+                "plain_gauss_newton_radius": plain_radius,
+                "eigenvalues": [
+                    [float(e.real), float(e.imag)] for e in r.linearization.eigenvalues
+                ],
+            }
+        )
+        print(
+            f"{y:>+10.4f}  {r.max_real:>+14.4f}  {r.reference_radius:>16.3f}"
+            f"  ({rows[-1]['plain_gauss_newton_radius']:.3f})"
+        )
+    if args.json:
+        _write_json(
+            args.json,
+            {"robot": args.robot, "contacts": args.contacts, "law": "default", "offsets": rows},
+        )
+    if args.plot:
+        from .visualization import plot_com_offset_stability
+
+        plot_com_offset_stability(
+            [r["offset_m"] for r in rows],
+            [r["max_real"] for r in rows],
+            {
+                f"posture reference, α = {POSTURE_GAIN:g}": [r["reference_radius"] for r in rows],
+                "plain Gauss–Newton, α = 1": [r["plain_gauss_newton_radius"] for r in rows],
+            },
+            args.plot,
+            title=f"{args.robot}, {args.contacts}, default law: CoM held at a lateral offset",
+        )
+        print(f"plot written to {args.plot}")
+    return 0
+
+
 def _cmd_stability(args: argparse.Namespace) -> int:
     from .analysis.linearization import linearize, linearize_analytic
     from .controllers import momentum_balance
     from .model import load_robot
 
-    _check_outputs(args, "json")
+    _check_outputs(args, "json", "plot")
+    offsets = args.com_offsets or ([args.com_offset] if args.com_offset is not None else None)
+    if offsets is not None:
+        return _cmd_stability_offsets(args, offsets)
     robot = load_robot(args.robot, geometry=False)
     contacts = robot.contact_set(args.contacts)
-    controller = momentum_balance(robot, contacts, law=args.law, gains=args.gains)
+    controller = momentum_balance(
+        robot, contacts, law=args.law, gains=args.gains, backend=args.backend
+    )
     lin = linearize_analytic(controller) if args.method == "analytic" else linearize(controller)
     ev = lin.eigenvalues
     print(
@@ -289,7 +369,24 @@ def build_parser() -> argparse.ArgumentParser:
     stab.add_argument(
         "--method", choices=("finite-differences", "analytic"), default="finite-differences"
     )
+    stab.add_argument(
+        "--com-offset",
+        type=float,
+        default=None,
+        help="linearize with the CoM held at this lateral (y) offset [m] (default law)",
+    )
+    stab.add_argument(
+        "--com-offsets",
+        type=_offsets,
+        default=None,
+        metavar="A:B:N",
+        help="sweep N lateral CoM offsets from A to B [m]: max Re λ per offset",
+    )
+    stab.add_argument(
+        "--backend", choices=("auto", "python", "kernel"), default="auto", help="controller tick"
+    )
     stab.add_argument("--json", default=None)
+    stab.add_argument("--plot", default=None, help="with --com-offsets: PNG of max Re λ")
     stab.add_argument("--show", type=int, default=8, help="eigenvalues to print")
     stab.set_defaults(func=_cmd_stability)
 

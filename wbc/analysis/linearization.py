@@ -74,9 +74,14 @@ class RigidClosedLoop:
         controller: A balancing controller (``compute``, ``robot``, ``contacts``,
             ``q_desired``).
         t: Time at which the controller is evaluated [s] (references frozen there).
+        equilibrium: The configuration to linearize at, shape (nq,), with the feet at their
+            placements in ``controller.q_desired`` (e.g. a static CoM offset's equilibrium,
+            :func:`wbc.analysis.com_offset.static_equilibrium`); default ``q_desired``.
     """
 
-    def __init__(self, controller: BalanceController, t: float = 0.0) -> None:
+    def __init__(
+        self, controller: BalanceController, t: float = 0.0, equilibrium: np.ndarray | None = None
+    ) -> None:
         self.controller = controller
         self.robot = robot = controller.robot
         if not robot.floating_base:
@@ -85,9 +90,19 @@ class RigidClosedLoop:
         self.model = robot.model
         self.data = robot.model.createData()
         self.contacts = robot.contact_list(controller.contacts)
-        self.q_ref = controller.q_desired.copy()
-        pin.framesForwardKinematics(self.model, self.data, self.q_ref)
+        pin.framesForwardKinematics(self.model, self.data, controller.q_desired)
         self.weld = [self.data.oMf[c.frame_id].copy() for c in self.contacts]
+        q_eq = controller.q_desired if equilibrium is None else equilibrium
+        self.q_ref = np.array(q_eq, dtype=float)
+        if self.q_ref.shape != (robot.nq,) or not np.isfinite(self.q_ref).all():
+            raise InvalidParameter("equilibrium", equilibrium, f"a finite ({robot.nq},) vector")
+        pin.framesForwardKinematics(self.model, self.data, self.q_ref)
+        for c, weld in zip(self.contacts, self.weld, strict=True):
+            gap = pin.log6(weld.actInv(self.data.oMf[c.frame_id])).vector
+            if np.abs(gap).max() > 1e-8:
+                raise InvalidParameter(
+                    "equilibrium", c.name, f"the foot is {np.abs(gap).max():.3g} off its weld"
+                )
         self.joint_q = np.array(
             [self.model.joints[j].idx_q for j in range(2, self.model.njoints)], dtype=int
         )
@@ -201,19 +216,26 @@ class RigidClosedLoop:
         return np.concatenate([ds, self.basis.T @ a[6:]])
 
 
-def linearize(controller: BalanceController, eps: float = 1e-6, t: float = 0.0) -> Linearization:
+def linearize(
+    controller: BalanceController,
+    eps: float = 1e-6,
+    t: float = 0.0,
+    equilibrium: np.ndarray | None = None,
+) -> Linearization:
     """Linearize the closed loop of ``controller`` with rigid contacts at its equilibrium.
 
     Args:
         controller: A balancing controller holding its desired posture q^d (H_d = 0 at rest).
         eps: Finite-difference step on the minimal coordinates [rad, rad/s].
         t: Time at which the references are frozen [s].
+        equilibrium: Configuration of the equilibrium, shape (nq,); default q^d (see
+            :class:`RigidClosedLoop`).
 
     Returns:
         The state matrix and its eigenvalues (:class:`Linearization`).
     """
     start = time.perf_counter()
-    loop = RigidClosedLoop(controller, t)
+    loop = RigidClosedLoop(controller, t, equilibrium)
     n = 2 * loop.ns
     a_mat = np.zeros((n, n))
     for i in range(n):

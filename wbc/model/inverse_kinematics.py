@@ -4,15 +4,25 @@ A task is a residual e(q) ∈ ℝᵐ to drive to zero and its Jacobian J(q) = �
 (m, nv), taken on the tangent space (a motion dq moves q to q ⊕ dq = ``pin.integrate(q, dq)``
 and e to e + J dq to first order). Tasks are grouped in priority levels (0 first); the rows
 of a task are scaled by √weight inside its level. Below every level lies the pull toward a
-reference posture q_ref, p = q_ref ⊖ q = ``pin.difference(q, q_ref)``. One Gauss–Newton step
-is the hierarchy, started from the posture pull,
+reference posture q_ref, p = q_ref ⊖ q = ``pin.difference(q, q_ref)``, taken with a gain
+α ∈ (0, 1] (``posture_gain``). One Gauss–Newton step is the hierarchy, started from the pull,
 
-    dq₀ = p,   P₀ = I,
+    dq₀ = α p,   P₀ = I,
     dqᵢ = dqᵢ₋₁ + (Jᵢ Pᵢ₋₁)⁺ (−eᵢ − Jᵢ dqᵢ₋₁),   Pᵢ = Pᵢ₋₁ − (Jᵢ Pᵢ₋₁)⁺ (Jᵢ Pᵢ₋₁),
 
 so that level i is met as well as it can be without disturbing levels < i, and the posture
-is pulled in the null space of all of them; with one level, dq = p + J⁺ (−e − J p). The step
-is then scaled to a maximum norm and applied as q ← q ⊕ dq. Coordinates listed as frozen
+is pulled in the null space of all of them; with one level, dq = α p + J⁺ (−e − α J p). The
+step is then scaled to a maximum norm and applied as q ← q ⊕ dq.
+
+The tasks are met by a Newton step whatever α; the pull is a fixed-point iteration whose fixed
+point (e = 0 and p orthogonal to the tasks' manifold: the nearest configuration meeting them)
+does not depend on α. Its rate does: linearized at the fixed point, the step maps an error in
+the tasks' null space by I − α (I + K), where K is the curvature of the tasks' manifold weighted
+by the pull's length (Gauss–Newton neglects it). With α = 1 the eigenvalues are −k (k of K):
+the iteration oscillates, and diverges once an eigenvalue k passes 1 (a flip bifurcation,
+which the CoM-consistent postural reference of iCub on two feet meets at a lateral CoM
+offset of 3.4 cm, :mod:`wbc.tasks.posture_reference`). An α < 2 / (1 + k_max) keeps it a
+contraction. Coordinates listed as frozen
 (e.g. elastic joints) do not move: their Jacobian columns are dropped.
 
 With one level, the pseudo-inverse J⁺ is the damped one, Jᵀ (J Jᵀ + λ I)⁻¹ by Cholesky, when
@@ -156,9 +166,13 @@ class GaussNewtonIK:
         rcond: Relative cut-off of the SVD pseudo-inverse (only with damping = 0).
         max_step: Largest norm of a step [rad, m on the tangent space]; longer steps are
             scaled down (keeps the secondary posture pull from overshooting far away).
+        posture_gain: α ∈ (0, 1], the gain of the posture pull (module docstring): 1 is
+            plain Gauss–Newton; below 1 the pull converges where plain Gauss–Newton
+            oscillates, to the same fixed point.
 
     Raises:
-        InvalidParameter: No task, a negative damping, or a non-positive max_step.
+        InvalidParameter: No task, a negative damping, a non-positive max_step, or a
+            posture_gain outside (0, 1].
     """
 
     def __init__(
@@ -170,6 +184,7 @@ class GaussNewtonIK:
         damping: float = 1e-12,
         rcond: float = 1e-10,
         max_step: float = math.inf,
+        posture_gain: float = 1.0,
     ) -> None:
         if not tasks:
             raise InvalidParameter("tasks", tasks, "needs at least one task")
@@ -177,6 +192,8 @@ class GaussNewtonIK:
             raise InvalidParameter("damping", damping, "must be >= 0")
         if not (max_step > 0.0):
             raise InvalidParameter("max_step", max_step, "must be > 0")
+        if not (0.0 < posture_gain <= 1.0):
+            raise InvalidParameter("posture_gain", posture_gain, "must be in (0, 1]")
         self.model = model
         self.data = model.createData()
         self.tasks = list(tasks)
@@ -184,6 +201,7 @@ class GaussNewtonIK:
         self.damping = float(damping)
         self.rcond = float(rcond)
         self.max_step = float(max_step)
+        self.posture_gain = float(posture_gain)
         priorities = sorted({t.priority for t in self.tasks})
         self.levels = [
             _Level([t for t in self.tasks if t.priority == p], model.nv) for p in priorities
@@ -241,6 +259,8 @@ class GaussNewtonIK:
         pull = pin.difference(self.model, q, self.q_posture)
         if not self._all_free:
             pull = pull[self.free]
+        if self.posture_gain != 1.0:
+            pull *= self.posture_gain
         step = pull
         projector: np.ndarray | None = None  # P_{i-1}; None: the identity
         # The SVD path works on a fresh (m, n_free) copy, as the standing solver always has:
@@ -311,5 +331,6 @@ class GaussNewtonIK:
     def __repr__(self) -> str:
         return (
             f"GaussNewtonIK(levels={[len(level.tasks) for level in self.levels]}, "
-            f"damping={self.damping:g}, max_step={self.max_step:g})"
+            f"damping={self.damping:g}, max_step={self.max_step:g}, "
+            f"posture_gain={self.posture_gain:g})"
         )

@@ -11,14 +11,30 @@ from ..exceptions import InvalidParameter
 from ..model.inverse_kinematics import ComPositionTask, FramePlacementTask, GaussNewtonIK
 from ..model.robot import Robot
 
+POSTURE_GAIN = 0.2
+"""α of the reference's pull toward the nominal posture, dq = α p + J⁺ (−e − α J p).
+
+Plain Gauss–Newton (α = 1) tracks the nearest configuration by a fixed-point iteration
+whose null-space error is multiplied by −k each tick, k the curvature of the feet-and-CoM
+manifold weighted by the distance to the nominal posture (it grows with the CoM offset). On
+iCub's two feet the largest k passes 1 at a lateral CoM offset of 3.4 cm: there q^d starts
+to alternate tick by tick with a growing amplitude, its finite-difference acceleration
+q̈^d ≈ δ/dt² feeds the posture and the angular momentum reference, and the ankle torques
+explode within 40 ms while the joints have hardly moved (issue 15, "Known obstacle"). With
+α the factor is 1 − α (1 + k); k reaches 7.1 with the CoM over either sole's centre, and
+α = 0.2 keeps the iteration a contraction up to k = 9 (the tasks themselves are still met
+by the full Newton step). :func:`wbc.analysis.reference_iteration_radius` measures it.
+"""
+
 
 class ComConsistentPosture:
     """q^d(t): the configuration nearest the nominal posture whose CoM is x_com^d(t).
 
     The feet stay at their placements in the nominal configuration q^d(0); among the
     configurations that meet the feet and put the CoM at the target, the reference is the
-    one nearest the nominal posture: Gauss–Newton steps ``dq = p + J⁺ (−e − J p)``, p the
-    difference to the nominal posture, on the configuration manifold with ``pin.integrate``
+    one nearest the nominal posture: Gauss–Newton steps ``dq = α p + J⁺ (−e − α J p)``, p the
+    difference to the nominal posture and α = :data:`POSTURE_GAIN`, on the configuration
+    manifold with ``pin.integrate``
     (:class:`wbc.model.inverse_kinematics.GaussNewtonIK` over one
     :class:`~wbc.model.inverse_kinematics.FramePlacementTask` per foot and a
     :class:`~wbc.model.inverse_kinematics.ComPositionTask`, damped pseudo-inverse
@@ -33,10 +49,17 @@ class ComConsistentPosture:
         q_nominal: Nominal configuration q^d(0), shape (nq,).
         contacts: The feet held fixed.
         iterations: Gauss–Newton steps per :meth:`update`.
+        posture_gain: α ∈ (0, 1] of the pull toward the nominal posture (1: plain
+            Gauss–Newton, which oscillates past a 3.4 cm CoM offset on iCub's two feet).
     """
 
     def __init__(
-        self, robot: Robot, q_nominal: np.ndarray, contacts: Sequence[str], iterations: int = 1
+        self,
+        robot: Robot,
+        q_nominal: np.ndarray,
+        contacts: Sequence[str],
+        iterations: int = 1,
+        posture_gain: float = POSTURE_GAIN,
     ) -> None:
         if not isinstance(iterations, int) or iterations < 1:
             raise InvalidParameter("iterations", iterations, "must be an integer >= 1")
@@ -57,7 +80,12 @@ class ComConsistentPosture:
         pairs = zip(self.contacts, self.feet, strict=True)
         tasks = [FramePlacementTask(c.frame_id, foot) for c, foot in pairs]
         self.solver = GaussNewtonIK(
-            self.model, [*tasks, self._com_task], self.q_nominal, robot.elastic_v, damping=1e-12
+            self.model,
+            [*tasks, self._com_task],
+            self.q_nominal,
+            robot.elastic_v,
+            damping=1e-12,
+            posture_gain=posture_gain,
         )
         self._t: float | None = None
         self._target: np.ndarray | None = None

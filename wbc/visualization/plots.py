@@ -201,3 +201,58 @@ def plot_comparison(
     if target is not None:
         figure.savefig(target, dpi=100)
     return figure
+
+
+def plot_com_offset_stability(
+    offsets: Sequence[float],
+    max_real: Sequence[float],
+    radii: Mapping[str, Sequence[float]],
+    path: str | os.PathLike[str] | None = None,
+    *,
+    title: str = "",
+) -> Any:
+    """Closed loop max Re λ and postural reference radius against a static CoM offset.
+
+    Args:
+        offsets: Static CoM offsets, shape (n,) [m].
+        max_real: max Re λ of the linearized closed loop at each, shape (n,) [1/s].
+        radii: Label → spectral radius of the reference's per-tick iteration at each offset,
+            shape (n,) [-] (e.g. one curve per posture gain α).
+        path: Image file to write; None: no file.
+        title: Figure title.
+
+    Returns:
+        The :class:`matplotlib.figure.Figure`.
+
+    Raises:
+        OutputNotWritable: ``path`` cannot be written (checked before any work).
+        InvalidParameter: Series of different lengths, or none.
+    """
+    target = None if path is None else check_writable(path)
+    x = 100.0 * np.asarray(offsets, dtype=float)
+    y = np.asarray(max_real, dtype=float)
+    if x.ndim != 1 or x.size == 0 or y.shape != x.shape:
+        raise InvalidParameter("max_real", y.shape, f"needs one value per offset ({x.size})")
+    series = {k: np.asarray(v, dtype=float) for k, v in radii.items()}
+    for label, r in series.items():
+        if r.shape != x.shape:
+            raise InvalidParameter(f"radii[{label!r}]", r.shape, f"must have shape {x.shape}")
+    figure = _new_figure(2, row_height=2.6)
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    top.plot(x, y, "o-", ms=3)
+    top.axhline(0.0, color="k", lw=0.8)
+    top.set_ylabel("closed loop: max Re λ [1/s]", fontsize=8)
+    for label, r in series.items():
+        bottom.plot(x, r, "o-", ms=3, label=label)
+    bottom.axhline(1.0, color="k", lw=0.8)
+    bottom.set_yscale("log")
+    bottom.set_ylabel("reference: per-tick radius", fontsize=8)
+    bottom.set_xlabel("CoM offset, lateral (y) [cm]")
+    bottom.legend(fontsize=8, loc="best")
+    for ax in (top, bottom):
+        ax.grid(True, alpha=0.3, which="both")
+    if title:
+        figure.suptitle(title, fontsize=9)
+    if target is not None:
+        figure.savefig(target, dpi=100)
+    return figure
