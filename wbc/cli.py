@@ -196,25 +196,30 @@ def _offsets(text: str) -> list[float]:
 
 def _cmd_stability_offsets(args: argparse.Namespace, offsets: list[float]) -> int:
     from .analysis.com_offset import offset_stability, reference_iteration_radius
+    from .exceptions import ConvergenceError, InvalidParameter
     from .model import load_robot
     from .tasks.posture_reference import POSTURE_GAIN, ComConsistentPosture
 
     if args.law != "default":
-        print(
-            "wbc: error: --com-offset needs --law default (the other laws have no equilibrium "
-            "with the CoM held away from the nominal posture's)",
-            file=sys.stderr,
+        raise InvalidParameter(
+            "--law",
+            args.law,
+            "--com-offset needs the default law (the others have no equilibrium with the CoM "
+            "held away from the nominal posture's)",
         )
-        return 2
     robot = load_robot(args.robot, geometry=False)
     contacts = robot.contact_set(args.contacts)
     rows: list[dict[str, Any]] = []
     print(f"{args.robot} {args.contacts} law=default, CoM held at a lateral (y) offset:")
     print(f"{'offset [m]':>10}  {'max Re λ [1/s]':>14}  {'reference radius':>16}  (α = 1)")
     for y in offsets:
-        r = offset_stability(
-            robot, contacts, np.array([0.0, y, 0.0]), gains=args.gains, backend=args.backend
-        )
+        try:
+            r = offset_stability(
+                robot, contacts, np.array([0.0, y, 0.0]), gains=args.gains, backend=args.backend
+            )
+        except ConvergenceError as err:
+            print(f"{y:>+10.4f}  no equilibrium: {err}")
+            continue
         plain = ComConsistentPosture(robot, r.nominal, contacts, posture_gain=1.0)
         plain_radius = reference_iteration_radius(plain, r.equilibrium, r.com_target)
         rows.append(

@@ -44,6 +44,7 @@ from wbc.controllers import momentum_balance
 from wbc.model.elastic import SeriesElastic
 from wbc.references import Sinusoid
 from wbc.simulation.simulator import Simulator
+from wbc.tasks.posture_reference import POSTURE_GAIN
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 PINV_DAMPING = 1e-10  # λ² of the damped inverses (module docstring of the controller)
@@ -158,7 +159,9 @@ class PlainPostureReference:
             rows.append(pin.jacobianCenterOfMass(model, data, self.q))
             jac = np.vstack(rows)[:, self.free]
             e = np.concatenate(err)
-            pull = pin.difference(model, self.q, self.q_nominal)[self.free]
+            # the pull toward the nominal posture, with its gain α (plain Gauss–Newton flips
+            # past a 3.4 cm CoM offset on two feet: wbc.tasks.posture_reference.POSTURE_GAIN)
+            pull = POSTURE_GAIN * pin.difference(model, self.q, self.q_nominal)[self.free]
             gram = jac @ jac.T + 1e-12 * np.eye(jac.shape[0])
             dq = np.zeros(self.robot.nv)
             dq[self.free] = pull + jac.T @ np.linalg.solve(gram, -e - jac @ pull)

@@ -140,9 +140,48 @@ def test_steps_are_capped_and_unreachable_targets_raise(icub):
 
 
 @pytest.mark.parametrize(
-    "kwargs", [{"tasks": []}, {"damping": -1.0}, {"damping": float("nan")}, {"max_step": 0.0}]
+    "kwargs",
+    [
+        {"tasks": []},
+        {"damping": -1.0},
+        {"damping": float("nan")},
+        {"max_step": 0.0},
+        {"posture_gain": 0.0},
+        {"posture_gain": 1.5},
+        {"posture_gain": float("nan")},
+    ],
 )
 def test_bad_solver_arguments(icub, kwargs):
     args = {"tasks": [ComPositionTask(np.zeros(3))], **kwargs}
     with pytest.raises(InvalidParameter):
         GaussNewtonIK(icub.model, q_posture=icub.q0, **args)
+
+
+def test_posture_gain_keeps_the_fixed_point(icub):
+    """The posture gain α changes the rate of the pull, not where it ends: iCub's two feet held
+    and the CoM moved 2 cm sideways (where plain Gauss–Newton still converges), α = 1 and
+    α = 0.2 reach the same nearest configuration. Both iterate to a step below 1e-13; the
+    damping λ = 1e-12 of the pseudo-inverse moves the fixed point by ≈ α λ/σ² ‖p‖ with
+    σ² ≳ 1e-3 the smallest eigenvalue of J Jᵀ and ‖p‖ ≈ 0.1 (2e-10 measured), so they
+    agree to 1e-9 (the radius of the α = 1 iteration here is 0.37)."""
+    contacts = icub.contact_set("two-feet")
+    q0 = icub.standing_configuration(contacts)
+    model, data = icub.model, icub.model.createData()
+    pin.framesForwardKinematics(model, data, q0)
+    target = pin.centerOfMass(model, data, q0) + np.array([0.0, 0.02, 0.0])
+    ends = []
+    for alpha in (1.0, 0.2):
+        feet = [
+            FramePlacementTask(c.frame_id, data.oMf[c.frame_id])
+            for c in icub.contact_list(contacts)
+        ]
+        solver = GaussNewtonIK(model, [*feet, ComPositionTask(target)], q0, posture_gain=alpha)
+        q = q0.copy()
+        for _ in range(2000):
+            dq = solver.step(q)
+            q = pin.integrate(model, q, dq)
+            if np.abs(dq).max() < 1e-13:
+                break
+        assert np.abs(dq).max() < 1e-13
+        ends.append(q)
+    np.testing.assert_allclose(pin.difference(model, ends[0], ends[1]), 0.0, atol=1e-9)

@@ -288,7 +288,9 @@ def test_com_consistent_posture_reaches_the_target_with_the_feet_in_place(robot,
     com0 = pin.centerOfMass(robot.model, data, q_nom)
     feet0 = placements(robot, q_nom, contacts)
     target = com0 + np.array([0.005, 0.02, -0.01])
-    for _ in range(15):  # Gauss-Newton with a pull to the nominal posture: linear rate
+    # Gauss-Newton with a pull of gain α = 0.05 to the nominal posture: linear rate, at worst
+    # 1 − α per tick in the tasks' null space (≈ 0.95; 600 ticks: 1e-13 of the 2 cm move)
+    for _ in range(600):
         q = ref.update(0.0, target)
     np.testing.assert_allclose(pin.centerOfMass(robot.model, data, q), target, atol=1e-9)
     for foot, foot0 in zip(placements(robot, q, contacts), feet0, strict=True):
@@ -296,7 +298,7 @@ def test_com_consistent_posture_reaches_the_target_with_the_feet_in_place(robot,
         np.testing.assert_allclose(pin.log3(foot.rotation @ foot0.rotation.T), 0, atol=1e-9)
     np.testing.assert_array_equal(ref.velocity, 0.0)  # t did not advance
     # q^d is a function of the target: going back returns the nominal posture.
-    for _ in range(15):
+    for _ in range(600):
         q = ref.update(0.0, com0)
     np.testing.assert_allclose(pin.difference(robot.model, q, q_nom), 0.0, atol=1e-8)
 

@@ -21,8 +21,8 @@ the tasks' null space by I − α (I + K), where K is the curvature of the tasks
 by the pull's length (Gauss–Newton neglects it). With α = 1 the eigenvalues are −k (k of K):
 the iteration oscillates, and diverges once an eigenvalue k passes 1 (a flip bifurcation,
 which the CoM-consistent postural reference of iCub on two feet meets at a lateral CoM
-offset of 3.4 cm, :mod:`wbc.tasks.posture_reference`). An α < 2 / (1 + k_max) keeps it a
-contraction. Coordinates listed as frozen
+offset of 3.4 cm, :data:`wbc.tasks.posture_reference.POSTURE_GAIN`). An α < 2 / (1 + k_max)
+keeps it a contraction. Coordinates listed as frozen
 (e.g. elastic joints) do not move: their Jacobian columns are dropped.
 
 With one level, the pseudo-inverse J⁺ is the damped one, Jᵀ (J Jᵀ + λ I)⁻¹ by Cholesky, when

@@ -11,7 +11,7 @@ from ..exceptions import InvalidParameter
 from ..model.inverse_kinematics import ComPositionTask, FramePlacementTask, GaussNewtonIK
 from ..model.robot import Robot
 
-POSTURE_GAIN = 0.2
+POSTURE_GAIN = 0.05
 """α of the reference's pull toward the nominal posture, dq = α p + J⁺ (−e − α J p).
 
 Plain Gauss–Newton (α = 1) tracks the nearest configuration by a fixed-point iteration
@@ -21,9 +21,12 @@ iCub's two feet the largest k passes 1 at a lateral CoM offset of 3.4 cm: there 
 to alternate tick by tick with a growing amplitude, its finite-difference acceleration
 q̈^d ≈ δ/dt² feeds the posture and the angular momentum reference, and the ankle torques
 explode within 40 ms while the joints have hardly moved (issue 15, "Known obstacle"). With
-α the factor is 1 − α (1 + k); k reaches 7.1 with the CoM over either sole's centre, and
-α = 0.2 keeps the iteration a contraction up to k = 9 (the tasks themselves are still met
-by the full Newton step). :func:`wbc.analysis.reference_iteration_radius` measures it.
+α the factor is 1 − α (1 + k); k reaches 7.1 with the CoM over either sole's centre and 21
+at the front outer corners of the support polygon shrunk by 1 cm, and α = 0.05 keeps the
+iteration a contraction up to k = 39 (the tasks themselves are still met by the full
+Newton step; the directions the curvature does not touch converge by 1 − α per tick, so
+the reference trails the nearest configuration by ≈ 1/α ticks in the tasks' null space).
+:func:`wbc.analysis.com_offset.reference_iteration_radius` measures the radius.
 """
 
 

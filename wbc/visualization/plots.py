@@ -245,8 +245,8 @@ def plot_com_offset_stability(
     for label, r in series.items():
         bottom.plot(x, r, "o-", ms=3, label=label)
     bottom.axhline(1.0, color="k", lw=0.8)
-    bottom.set_yscale("log")
-    bottom.set_ylabel("reference: per-tick radius", fontsize=8)
+    bottom.set_ylim(bottom=0.0)
+    bottom.set_ylabel("reference: per-tick radius [-]", fontsize=8)
     bottom.set_xlabel("CoM offset, lateral (y) [cm]")
     bottom.legend(fontsize=8, loc="best")
     for ax in (top, bottom):
