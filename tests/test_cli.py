@@ -128,3 +128,42 @@ def test_unwritable_output_fails_before_the_run(tmp_path, capsys, monkeypatch):
 def test_unknown_law_is_rejected_by_argparse():
     with pytest.raises(SystemExit):
         main(["balance", "--law", "magic"])
+
+
+def test_stability_at_a_held_com_offset(tmp_path, capsys):
+    """``--com-offsets`` sweeps static lateral CoM offsets (default law, Python tick): at 4 cm
+    the closed loop is stable, the reference's per-tick iteration contracts, and plain
+    Gauss–Newton's (α = 1) does not (radius 1.40 measured: the flip of issue 15)."""
+    out = tmp_path / "offsets.json"
+    argv = ["stability", "--contacts", "two-feet", "--com-offsets=-0.04:0.0:2"]
+    assert main([*argv, "--backend", "python", "--json", str(out)]) == 0
+    rows = json.loads(out.read_text())["offsets"]
+    assert [r["offset_m"] for r in rows] == [-0.04, 0.0]
+    for r in rows:
+        assert r["max_real"] == pytest.approx(max(re for re, _ in r["eigenvalues"]))
+        assert r["max_real"] < -1.0 and r["reference_radius"] < 1.0
+    assert rows[0]["plain_gauss_newton_radius"] > 1.2
+    assert "+0.0000" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["stability", "--com-offsets", "1:2"],
+        ["stability", "--com-offsets", "a:b:3"],
+        ["stability", "--com-offsets", "0:1:0"],
+    ],
+)
+def test_stability_rejects_bad_offset_ranges(argv, capsys):
+    with pytest.raises(SystemExit) as err:
+        main(argv)
+    assert err.value.code == 2
+    assert "a:b:n" in capsys.readouterr().err
+
+
+def test_stability_offset_needs_the_default_law(capsys):
+    assert (
+        main(["stability", "--contacts", "two-feet", "--law", "lemma2", "--com-offset", "0.01"])
+        == 2
+    )
+    assert "default law" in capsys.readouterr().err

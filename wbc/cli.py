@@ -190,7 +190,9 @@ def _offsets(text: str) -> list[float]:
             f"expected a:b:n (e.g. -0.1:0.1:21), got {text!r}"
         ) from err
     if count < 1 or not np.isfinite(values).all():
-        raise argparse.ArgumentTypeError(f"expected finite a, b and n >= 1, got {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"expected a:b:n with finite a, b and n >= 1, got {text!r}"
+        )
     return [float(v) for v in values]
 
 
