@@ -297,3 +297,69 @@ def test_bad_cop_margin(margin):
         ContactWrenchConstraint(SOLE, cop_margin=margin)
     assert info.value.name == "cop_margin"
     ContactWrenchConstraint(SOLE, cop_margin=0.0299)  # just leaves a sliver: accepted
+
+
+def _corner_decomposition_exists(contact, mu, w):
+    """Whether w (at the contact frame origin, contact frame) is the sum of four corner
+    forces each in the pyramid |f_x|, |f_y| ≤ μ f_z: a linear feasibility problem (HiGHS)."""
+    from scipy.optimize import linprog
+
+    (x0, x1), (y0, y1) = contact.x_range, contact.y_range
+    corners = [np.array([x, y, 0.0]) for x in (x0, x1) for y in (y0, y1)]
+    a_eq = np.zeros((6, 12))
+    a_ub = []
+    for i, p in enumerate(corners):
+        a_eq[:3, 3 * i : 3 * i + 3] = np.eye(3)
+        a_eq[3:, 3 * i : 3 * i + 3] = pin.skew(p)
+        for j in range(2):
+            for sign in (1.0, -1.0):
+                row = np.zeros(12)
+                row[3 * i + j], row[3 * i + 2] = sign, -mu
+                a_ub.append(row)
+    res = linprog(
+        np.zeros(12), A_ub=np.array(a_ub), b_ub=np.zeros(len(a_ub)), A_eq=a_eq, b_eq=w,
+        bounds=[(None, None)] * 12, method="highs",
+    )  # fmt: skip
+    return res.status == 0
+
+
+@pytest.mark.parametrize("sole", ["synthetic", "icub"])
+def test_corner_torsion_rows_are_the_four_corner_wrench_cone(sole, icub_sole):
+    """With ``corner_torsion`` the rows are exactly the wrenches that four corner forces in
+    the inscribed pyramid (μ' = μ cos(π/4)) produce, checked both ways against a linear
+    decomposition problem: every sum of such corner forces meets the rows (to round-off), and
+    every sampled wrench meeting them decomposes (both without the separate torsion rows).
+    The separate rows alone accept wrenches that
+    do not (what let an unloading foot slide): at least a fifth of the sampled ones."""
+    contact = SOLE if sole == "synthetic" else icub_sole
+    cons = ContactWrenchConstraint(
+        contact, facets=4, min_normal_force=0.0, cop_margin=0.0, corner_torsion=True
+    )
+    plain = ContactWrenchConstraint(contact, facets=4, min_normal_force=0.0, cop_margin=0.0)
+    assert cons.n_rows == plain.n_rows + 8 == cons.G_local.shape[0]
+    mu = contact.friction * math.cos(math.pi / 4)
+    (x0, x1), (y0, y1) = contact.x_range, contact.y_range
+    corners = np.array([[x, y, 0.0] for x in (x0, x1) for y in (y0, y1)])
+    # every row but the separate torsion ones |τ_z| ≤ μ_t f_z (a bound of its own, which
+    # point forces do not imply; the corner rows carry the torsion that corners allow)
+    kept = np.r_[0 : plain.n_rows - 2, plain.n_rows : cons.n_rows]
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        fz = rng.uniform(0.0, 10.0, 4)
+        forces = np.column_stack([rng.uniform(-1, 1, (4, 2)) * mu * fz[:, None], fz])
+        w = np.concatenate([forces.sum(0), np.cross(corners, forces).sum(0)])
+        slack = cons.G_local[kept] @ w - cons.upper[kept]
+        assert slack.max() <= 1e-12 * max(1.0, np.abs(w).max())
+    new_rows = slice(plain.n_rows, cons.n_rows)
+    scale = np.array([3.0, 3.0, 0.0, 0.3, 1.3, 0.5])
+    inside = accepted_by_plain = not_decomposable_plain = 0
+    for _ in range(400):
+        w = np.concatenate([[0.0, 0.0, 10.0], np.zeros(3)]) + rng.uniform(-1, 1, 6) * scale
+        if (cons.G_local[kept] @ w - cons.upper[kept]).max() <= 0:
+            inside += 1
+            assert _corner_decomposition_exists(contact, mu, w)
+        if (plain.G_local @ w - plain.upper).max() <= 0:
+            accepted_by_plain += 1
+            not_decomposable_plain += not _corner_decomposition_exists(contact, mu, w)
+    assert inside >= 20 and cons.G_local[new_rows].shape == (8, 6)
+    assert not_decomposable_plain >= accepted_by_plain // 5

@@ -24,7 +24,17 @@ class ContactWrenchConstraint:
       cos θ_i f_x + sin θ_i f_y ≤ μ cos(π/facets) f_z, θ_i = 2π i/facets;
     * centre of pressure inside the sole shrunk by ``cop_margin``:
       x_min + m ≤ −τ_y/f_z ≤ x_max − m and y_min + m ≤ τ_x/f_z ≤ y_max − m;
-    * torsional friction |τ_z| ≤ μ_t f_z.
+    * torsional friction |τ_z| ≤ μ_t f_z;
+    * torsion coupled with the tangential force and the CoP (``corner_torsion``): the wrench
+      must be the sum of four corner forces, each in the inscribed pyramid
+      |f_x|, |f_y| ≤ μ' f_z, μ' = μ cos(π/facets). With X, Y the sole's half sizes and
+      moments τ^c about its centre, that is (Caron, Pham, Nakamura, ICRA 2015) the pyramid,
+      the CoP rows and τ_min ≤ τ^c_z ≤ τ_max, τ_min = −μ'(X+Y) f_z + |Y f_x − μ' τ^c_x| +
+      |X f_y − μ' τ^c_y| and τ_max = μ'(X+Y) f_z − |Y f_x + μ' τ^c_x| − |X f_y + μ' τ^c_y|
+      (eight rows). Without them the separate rows accept wrenches that four point contacts
+      cannot produce: with the CoP near an edge, the tangential force and the torsion each
+      within their rows, the corners slip (a foot unloading under a CoM moved over the other
+      sole slid 3 cm).
 
     Attributes:
         contact: The contact surface.
@@ -33,12 +43,15 @@ class ContactWrenchConstraint:
         facets: Number of pyramid faces (≥ 4).
         min_normal_force: f_min [N].
         cop_margin: Margin m inside the sole rectangle [m].
+        corner_torsion: Add the eight rows coupling torsion, tangential force and CoP (the
+            balancing controller does).
     """
 
     contact: ContactSurface
     facets: int = 4
     min_normal_force: float = 10.0
     cop_margin: float = 0.005
+    corner_torsion: bool = False
     G_local: np.ndarray = field(init=False, repr=False, compare=False)
     upper: np.ndarray = field(init=False, repr=False, compare=False)
 
@@ -62,7 +75,7 @@ class ContactWrenchConstraint:
     @property
     def n_rows(self) -> int:
         """Number of inequality rows."""
-        return 1 + self.facets + 4 + 2
+        return 1 + self.facets + 4 + 2 + (8 if self.corner_torsion else 0)
 
     def local(self) -> Inequality:
         """The constraint in the contact frame: G (n_rows, 6) w_local ≤ h (n_rows,)."""
@@ -85,7 +98,34 @@ class ContactWrenchConstraint:
             [0, 0, -mut, 0, 0, -1],
         ]
         h += [0.0] * 6
+        if self.corner_torsion:
+            rows += self._corner_torsion_rows(mu_in)
+            h += [0.0] * 8
         return Inequality(np.array(rows, dtype=float), np.array(h), name=f"{c.name} wrench")
+
+    def _corner_torsion_rows(self, mu: float) -> list[list[float]]:
+        """τ_min ≤ τ^c_z ≤ τ_max (class docstring) as eight rows on w at the frame origin."""
+        (x0, x1), (y0, y1) = self.contact.x_range, self.contact.y_range
+        half_x, half_y = 0.5 * (x1 - x0), 0.5 * (y1 - y0)
+        centre = np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0])
+        # [f; τ^c] = T [f; τ]: moments about the centre, τ^c = τ − c × f
+        shift = np.eye(6)
+        shift[3:, :3] = -np.array(
+            [
+                [0.0, -centre[2], centre[1]],
+                [centre[2], 0.0, -centre[0]],
+                [-centre[1], centre[0], 0.0],
+            ]
+        )
+        out = []
+        for s1 in (1.0, -1.0):
+            for s2 in (1.0, -1.0):
+                # −τ_z − μ(X+Y) f_z + s1 (Y f_x − μ τ_x) + s2 (X f_y − μ τ_y) ≤ 0
+                low = [s1 * half_y, s2 * half_x, -mu * (half_x + half_y), -s1 * mu, -s2 * mu, -1.0]
+                # τ_z − μ(X+Y) f_z + s1 (Y f_x + μ τ_x) + s2 (X f_y + μ τ_y) ≤ 0
+                high = [s1 * half_y, s2 * half_x, -mu * (half_x + half_y), s1 * mu, s2 * mu, 1.0]
+                out += [list(np.array(low) @ shift), list(np.array(high) @ shift)]
+        return out
 
     def world_matrix(self, rotation: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """G for a wrench expressed LOCAL_WORLD_ALIGNED: G_local · blkdiag(Rᵀ, Rᵀ).

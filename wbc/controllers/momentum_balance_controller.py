@@ -209,8 +209,14 @@ class MomentumBalanceController:
             "classical" if law == "classical" else "lemma2",
         )
         wrench_constraints = [
+            # corner_torsion: only wrenches that four corner forces can produce (a foot
+            # unloading with its CoP near an edge slid otherwise)
             ContactWrenchConstraint(
-                s, facets=facets, min_normal_force=min_normal_force, cop_margin=cop_margin
+                s,
+                facets=facets,
+                min_normal_force=min_normal_force,
+                cop_margin=cop_margin,
+                corner_torsion=True,
             )
             for s in surfaces
         ]
