@@ -178,3 +178,29 @@ def test_closed_loop_moves_the_com_past_the_old_obstacle(icub):
     assert {s.qp_status for s in log.status} == {"OK"}
     assert np.abs(np.diff(log.tau, axis=0)).max() < 0.1
     assert np.linalg.norm(log.status[-1].com_error) < 1e-4
+
+
+def test_frictional_feet_hold_the_com_moved_over_the_left_sole(icub):
+    """Frictional simulator, Python tick: the CoM moves over the left sole's centre (10.6 cm)
+    by minimum jerk in 1.5 s and is held 0.5 s. The unloading right foot keeps its place:
+    0.015 mm measured; with the QP's separate pyramid, CoP and torsion rows alone (no
+    ``corner_torsion``) it slid 51 mm, the four corner contacts unable to produce the wrench
+    asked. Every QP is OK and the CoM ends on its reference (4e-6 m measured)."""
+    contacts = icub.contact_set("two-feet")
+    model, data = icub.model, icub.model.createData()
+    q0 = icub.standing_configuration(contacts)
+    pin.framesForwardKinematics(model, data, q0)
+    left = data.oMf[icub.contact("l_sole").frame_id].translation
+    centre_y = left[1] + 0.5 * sum(icub.contact("l_sole").y_range)
+    dy = centre_y - pin.centerOfMass(model, data, q0)[1]
+    reference = MinimumJerk(displacement=(0.0, dy, 0.0), duration=1.5)
+    ctrl = momentum_balance(icub, contacts, com_reference=reference, backend="python")
+    sim = Simulator(icub, contact_model="frictional", q0=ctrl.q_desired, contacts=contacts)
+    log = wbc.run(sim, ctrl, 2.0, progress=False)
+    foot = icub.contact("r_sole").frame_id
+    pin.framesForwardKinematics(model, data, log.q[0])
+    start = data.oMf[foot].translation.copy()
+    pin.framesForwardKinematics(model, data, log.q[-1])
+    assert np.linalg.norm((data.oMf[foot].translation - start)[:2]) < 5e-4
+    assert {s.qp_status for s in log.status} == {"OK"}
+    assert np.linalg.norm(log.status[-1].com_error) < 1e-4
