@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from wbc.exceptions import InvalidParameter
-from wbc.visualization import OutputNotWritable, plot_balance, plot_comparison
+from wbc.visualization import (
+    OutputNotWritable,
+    plot_balance,
+    plot_com_offset_stability,
+    plot_comparison,
+)
 
 
 def _log(seed=0, n=50, na=4):
@@ -88,3 +93,24 @@ def test_non_writable_path_fails_before_any_work(tmp_path):
             plot_balance({}, bad)
         with pytest.raises(OutputNotWritable):
             plot_comparison({}, bad)
+
+
+def test_com_offset_figure_holds_the_data_and_rejects_bad_lengths(tmp_path):
+    import matplotlib.image
+
+    offsets = np.linspace(-0.1, 0.1, 5)
+    max_real = -1.0 - offsets**2
+    radii = {"a": np.full(5, 0.9), "b": 1.0 + 100 * offsets**2}
+    fig = plot_com_offset_stability(offsets, max_real, radii, tmp_path / "offsets.png")
+    top, bottom = fig.axes
+    line = top.get_lines()[0]
+    np.testing.assert_array_equal(line.get_xdata(), 100 * offsets)  # [cm]
+    np.testing.assert_array_equal(line.get_ydata(), max_real)
+    curves = {ln.get_label(): ln.get_ydata() for ln in bottom.get_lines()}
+    np.testing.assert_array_equal(curves["b"], radii["b"])
+    image = matplotlib.image.imread(tmp_path / "offsets.png")
+    assert image.shape[:2] == (int(2.6 * 2 * 100), 800)
+    with pytest.raises(InvalidParameter, match="one value per offset"):
+        plot_com_offset_stability(offsets, max_real[:4], radii)
+    with pytest.raises(InvalidParameter, match="radii"):
+        plot_com_offset_stability(offsets, max_real, {"a": np.ones(3)})
