@@ -44,7 +44,12 @@ class MomentumBalanceKernel:
     def set_posture_gains(self, kp: np.ndarray, kd: np.ndarray) -> None: ...
     def set_desired(self, q_desired: np.ndarray, angular_map: np.ndarray) -> None: ...
     def set_numerics(
-        self, pinv_damping: float, infinity: float, gn_damping: float, gn_converged: float
+        self,
+        pinv_damping: float,
+        infinity: float,
+        gn_damping: float,
+        gn_converged: float,
+        posture_gain: float,
     ) -> None: ...
     def set_qp(
         self,

@@ -56,17 +56,12 @@ BASE_DAMPING = 1e-6  # λ of the feet-fixed base velocity map (wbc.tasks.feet_fi
 MAP_TOLERANCE = 1e-9  # affine map and QP data, relative
 QP_TOLERANCE = 1e-9  # torques with the QP solved independently, relative
 DT = 1e-3  # the simulator's time step [s]
-POSTURE_Q_TOLERANCE = 1e-10
+POSTURE_Q_TOLERANCE = 1e-12
 """On q^d [rad]. The reference is iterated (one Gauss–Newton step per tick, warm-started), so
-each tick adds the round-off of one step, ≈ κ(J Jᵀ) ε ≈ 1e4 × 2.2e-16 ≈ 2e-12 rad, and the
-contraction of the warm-started iteration keeps the sum bounded. Measured after 500 ticks:
-3e-14 rad when both sides run the same inline Pinocchio templates, 1.0e-12 rad when the
-compiled tick links Pinocchio's precompiled algorithms (libpinocchio_default, other
-instruction selection): the tolerance keeps two orders above that, while a wrong term or sign
-in the reference moves q^d by ≥ 1e-6 rad within a few ticks. Its rates are finite differences
-over dt, ν^d to tolerance/dt and ν̇^d to tolerance/dt² (≈ 1e-7 rad/s² measured): the second
-difference turns round-off in q^d into ≈ 1e-9 of the torques, so the tick is compared at the
-controller's own (q^d, ν^d, ν̇^d)."""
+round-off accumulates along the run: two implementations differ by ≈ 3e-14 rad after 500
+ticks. Its rates are finite differences over dt, ν^d to tolerance/dt and ν̇^d to tolerance/dt²
+(≈ 1e-7 rad/s² measured): the second difference turns round-off in q^d into ≈ 1e-9 of the
+torques, so the tick is compared at the controller's own (q^d, ν^d, ν̇^d)."""
 ONE, TWO = ("l_sole",), ("l_sole", "r_sole")
 
 

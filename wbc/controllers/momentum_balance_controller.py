@@ -320,7 +320,9 @@ class MomentumBalanceController:
         kernel = module.MomentumBalanceKernel(
             robot.model, frame_ids, module.Law.names[self.law], self.welded
         )
-        kernel.set_numerics(PINV_DAMPING, INFINITY, GN_DAMPING, GN_CONVERGED)
+        ref = self._posture_reference
+        alpha = 1.0 if ref is None else ref.solver.posture_gain
+        kernel.set_numerics(PINV_DAMPING, INFINITY, GN_DAMPING, GN_CONVERGED, alpha)
         self._codes = module.Code  # the compiled tick's result codes (defined in its C++)
         kernel.set_momentum_gains(np.asarray(self.momentum_task.kp, float), np.asarray(ki, float))
         kernel.set_posture_gains(self.posture_task.kp, np.asarray(posture_kd, float))

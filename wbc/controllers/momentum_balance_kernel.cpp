@@ -89,6 +89,10 @@ namespace wbc
     // Gauss-Newton damping and the residual below which a repeated target is not re-solved:
     // wbc.tasks.posture_reference.GN_DAMPING / GN_CONVERGED, given by set_numerics().
     double damping = 0.0, converged_residual = 0.0;
+    // alpha of the pull toward the nominal posture, dq = alpha p + J+ (-e - alpha J p)
+    // (wbc.tasks.posture_reference.POSTURE_GAIN: plain Gauss-Newton, alpha = 1, flips past a
+    // 3.4 cm lateral CoM offset on two feet), given by set_numerics().
+    double posture_gain = 1.0;
     int iterations = 1, calls = 0;
 
     PostureReference(const Model & m, const VectorXd & q0, const std::vector<int> & ids, int iters)
@@ -149,6 +153,7 @@ namespace wbc
       {
         linearize(com);
         pinocchio::difference(m, q, q_nominal, pull);
+        pull *= posture_gain;
         gram.noalias() = jac * jac.transpose();
         gram.diagonal().array() += damping;
         rhs.noalias() = jac * pull;
@@ -294,27 +299,35 @@ namespace wbc
       qa_d_ = q_desired.tail(na_);
       angular_map_ = angular_map;
       if (law_ == kDefault)
+      {
         reference_ = std::make_unique<PostureReference>(model_, q_desired, frame_ids_, 1);
+        configure_reference();
+      }
     }
 
     /// The numerical constants of the Python implementation, its one source: the damping of
     /// the dynamically consistent pseudo-inverse (momentum_balance_controller.PINV_DAMPING),
     /// the QP's "no bound" value (wbc.qp.problem.INFINITY) and the posture reference's
-    /// Gauss-Newton damping and convergence residual (wbc.tasks.posture_reference). Call
-    /// before set_qp().
-    void set_numerics(double pinv_damping, double infinity, double gn_damping, double gn_converged)
+    /// Gauss-Newton damping, convergence residual and posture gain (wbc.tasks.posture_reference,
+    /// the controller's own ComConsistentPosture). Call before set_qp().
+    void set_numerics(
+      double pinv_damping,
+      double infinity,
+      double gn_damping,
+      double gn_converged,
+      double posture_gain)
     {
       if (!(pinv_damping >= 0.0) || !(infinity > 0.0) || !(gn_damping >= 0.0)
-          || !(gn_converged >= 0.0))
-        throw std::invalid_argument("set_numerics: dampings >= 0, infinity > 0");
+          || !(gn_converged >= 0.0) || !(posture_gain > 0.0 && posture_gain <= 1.0))
+        throw std::invalid_argument(
+          "set_numerics: dampings >= 0, infinity > 0, 0 < posture_gain <= 1");
       pinv_damping_ = pinv_damping;
       infinity_ = infinity;
-      if (reference_)
-      {
-        reference_->damping = gn_damping;
-        reference_->converged_residual = gn_converged;
-      }
+      gn_damping_ = gn_damping;
+      gn_converged_ = gn_converged;
+      posture_gain_ = posture_gain;
       numerics_set_ = true;
+      configure_reference();
     }
 
     /// Per contact: G_local (r x 6) and its upper bounds (r); the optional torque limits (na
@@ -643,6 +656,16 @@ namespace wbc
     }
 
   private:
+    /// Give the posture reference (rebuilt by set_desired) the numerics of set_numerics.
+    void configure_reference()
+    {
+      if (!reference_)
+        return;
+      reference_->damping = gn_damping_;
+      reference_->converged_residual = gn_converged_;
+      reference_->posture_gain = posture_gain_;
+    }
+
     /// x <- N_Lambda x = x - Lambda^+ (Lambda x).
     void project(VectorXd & x)
     {
@@ -771,6 +794,7 @@ namespace wbc
     int n_in_ = 0, max_iter_ = 0, max_iter_in_ = 0;
     bool numerics_set_ = false;
     double pinv_damping_ = 0.0, infinity_ = 0.0;
+    double gn_damping_ = 0.0, gn_converged_ = 0.0, posture_gain_ = 1.0;
     bool limits_ = false, qp_initialized_ = false;
     double regularization_ = 0.0, eps_abs_ = 0.0, tolerance_ = 0.0;
     std::unique_ptr<proxsuite::proxqp::dense::QP<double>> qp_;

@@ -92,7 +92,6 @@ class ComConsistentPosture:
             self.q_nominal,
             robot.elastic_v,
             damping=GN_DAMPING,
-            damping=1e-12,
             posture_gain=posture_gain,
         )
         self._t: float | None = None
