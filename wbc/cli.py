@@ -91,6 +91,8 @@ def _cmd_balance(args: argparse.Namespace) -> int:
         seed=args.seed,
         elastic_ankles=args.elastic_ankles,
         elastic_law=args.elastic_law,
+        observer=args.observer == "on",
+        posture_stiffness_floor=args.posture_stiffness_floor,
         **_hardware_options(args),
     )
     robot = build_robot_for(spec, geometry=bool(args.viz or args.record))
@@ -274,6 +276,18 @@ def build_parser() -> argparse.ArgumentParser:
         metavar=("LINK", "DX", "DY", "DZ"),
         default=None,
         help="move a link's CoM in the controller's model, link frame [m] (repeatable)",
+    )
+    bal.add_argument(
+        "--observer",
+        choices=("on", "off"),
+        default="off",
+        help="correct the controller by the feet's F/T wrenches (ComOffsetObserver)",
+    )
+    bal.add_argument(
+        "--posture-stiffness-floor",
+        type=float,
+        default=0.0,
+        help="every joint's postural stiffness at least this [N·m/rad] (0: the preset's)",
     )
     bal.add_argument("--json", default=None, help="write the summary as JSON")
     bal.add_argument("--viz", action="store_true", help="show the run live in meshcat")

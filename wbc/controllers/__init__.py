@@ -1,5 +1,6 @@
 """Controllers: momentum-based balancing and its gains."""
 
+from .com_offset_observer import ComOffsetObserver, linearize_observed
 from .gains import BalanceGains, MomentumGains, load_gains, preset_gains
 from .momentum_balance_controller import (
     LAWS,
@@ -12,10 +13,12 @@ from .series_elastic import SeriesElasticController
 __all__ = [
     "LAWS",
     "BalanceGains",
+    "ComOffsetObserver",
     "ControllerStatus",
     "MomentumBalanceController",
     "MomentumGains",
     "SeriesElasticController",
+    "linearize_observed",
     "load_gains",
     "momentum_balance",
     "preset_gains",

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import ChoiceError, ConfigError, InvalidGain
+from ..exceptions import ChoiceError, ConfigError, InvalidGain, InvalidParameter
 from ..model.robot import Robot
 
 if sys.version_info >= (3, 11):
@@ -249,3 +249,37 @@ def resolve_gains(
     if isinstance(gains, Path) or (isinstance(gains, str) and gains.endswith(".toml")):
         return load_gains(gains, robot, contacts)
     return preset_gains(robot, gains, contacts)
+
+
+def with_stiffness_floor(
+    gains: BalanceGains, m_bar_diagonal: np.ndarray, floor: float
+) -> BalanceGains:
+    """The gains with a joint-space stiffness floor on the M̄-weighted posture.
+
+    The Lemma 2 posture's stiffness on joint j is about K̂_jj M̄_jj [N·m/rad] (M̄_j the
+    centroidal joint inertia, Lemma 1): tiny on the light joints (the arms), which then absorb
+    any torque error of the model by drifting away. The floor raises K̂_jj to
+    max(K̂_jj, k_min / M̄_jj) so that every joint has at least k_min of stiffness at the
+    desired posture. K̂ stays diagonal and positive definite, so Lemma 2's structure (and its
+    guarantee at rest) is unchanged; only the gains differ.
+
+    Args:
+        gains: The M̄-weighted (``lemma2``/``default``) gains.
+        m_bar_diagonal: diag M̄_j over the actuated joints at the desired posture, shape
+            (na,) [kg·m²].
+        floor: k_min [N·m/rad] (0: the gains unchanged).
+
+    Raises:
+        InvalidParameter: ``floor`` not finite and >= 0, or M̄'s diagonal not positive.
+    """
+    if not (isinstance(floor, int | float) and np.isfinite(floor) and floor >= 0):
+        raise InvalidParameter("posture_stiffness_floor", floor, "must be a finite number >= 0")
+    if floor == 0:
+        return gains
+    diagonal = np.asarray(m_bar_diagonal, dtype=float)
+    if diagonal.shape != (gains.posture_kp.shape[0],) or not (diagonal > 0).all():
+        raise InvalidParameter("m_bar_diagonal", diagonal, "must be positive, shape (na,)")
+    kp = gains.posture_kp.copy()
+    idx = np.diag_indices_from(kp)
+    kp[idx] = np.maximum(kp[idx], floor / diagonal)
+    return BalanceGains(gains.momentum, kp, gains.posture_kd, f"{gains.name}+floor({floor:g})")

@@ -52,7 +52,7 @@ from ..references.com_trajectories import ComReference, Constant
 from ..tasks.momentum_task import MomentumTask
 from ..tasks.posture_reference import ComConsistentPosture
 from ..tasks.posture_task import PostureTask
-from .gains import BalanceGains, MomentumGains, resolve_gains
+from .gains import BalanceGains, MomentumGains, resolve_gains, with_stiffness_floor
 
 LAWS = ("default", "classical", "lemma2")
 _LAW_CODES = {"classical": 0, "lemma2": 1, "default": 2}
@@ -131,6 +131,9 @@ class MomentumBalanceController:
         qp_time_limit: Wall-clock cap of each QP solve [s] (None: none, the default, so runs
             are reproducible; the iteration cap bounds the cost). Applies to the Python
             solves (with the compiled tick: the soft fallback).
+        posture_stiffness_floor: k_min [N·m/rad]: every joint's postural stiffness at q^d is
+            at least k_min (:func:`wbc.controllers.gains.with_stiffness_floor`; M̄-weighted
+            laws only). 0, the default: the preset's gains.
     """
 
     def __init__(
@@ -151,6 +154,7 @@ class MomentumBalanceController:
         backend: str = "auto",
         qp_max_iter: int = 300,
         qp_time_limit: float | None = None,
+        posture_stiffness_floor: float = 0.0,
     ) -> None:
         if law not in LAWS:
             raise ChoiceError("law", law, LAWS)
@@ -177,6 +181,10 @@ class MomentumBalanceController:
             )
         self.momentum_gains = momentum
         self.state = CentroidalState(robot, contacts)
+        if posture_stiffness_floor != 0 and law != "classical":
+            self.state.update(q_desired, np.zeros(robot.nv))
+            m_bar = np.diag(self.state.block_diagonal()[0])[robot.actuated_v - robot.n_base]
+            self.gains = with_stiffness_floor(self.gains, m_bar, posture_stiffness_floor)
         self.momentum_task = MomentumTask(
             robot,
             momentum.kp,

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..controllers.com_offset_observer import ComOffsetObserver
 from ..controllers.gains import BalanceGains, resolve_gains
 from ..controllers.momentum_balance_controller import LAWS, momentum_balance
 from ..controllers.series_elastic import SeriesElasticController
@@ -116,6 +117,10 @@ class BalanceSpec:
         ft_torque_bias: The same for torques [N·m].
         delay_ticks: Control periods between measuring and actuating.
         error_seed: Seed of the random model errors, gain factors, noise and biases.
+        observer: Correct the controller by the feet's measured wrenches
+            (:class:`wbc.controllers.ComOffsetObserver`; off by default: today's runs).
+        posture_stiffness_floor: Every joint's postural stiffness at least this [N·m/rad]
+            (``momentum_balance(posture_stiffness_floor=...)``; 0: the preset's).
     """
 
     robot: str = "icub"
@@ -160,6 +165,8 @@ class BalanceSpec:
     ft_torque_bias: float = 0.0
     delay_ticks: int = 0
     error_seed: int = 0
+    observer: bool = False
+    posture_stiffness_floor: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "body_com_offsets", check_body_com_offsets(self.body_com_offsets))
@@ -186,6 +193,7 @@ class BalanceSpec:
             ("noise_v", 0.0, False),
             ("momentum_gain_scale", 0.0, True),
             ("posture_gain_scale", 0.0, True),
+            ("posture_stiffness_floor", 0.0, False),
             *((name, 0.0, False) for name in HARDWARE_FIELDS),
         ):
             value = getattr(self, name)
@@ -427,6 +435,7 @@ def run_balance(
         gains=gains_for(spec, believed, contacts),
         com_reference=reference,
         welded=welded,
+        posture_stiffness_floor=spec.posture_stiffness_floor,
     )
     if steered:
         controller = SeriesElasticController(robot, controller)
@@ -442,6 +451,11 @@ def run_balance(
     )
     if spec.seed is not None:
         sim.reset(seed=spec.seed)
+    if spec.observer:  # the feet's F/T sensors, through the measurement model
+        rows = [sim.contact_names.index(c) for c in contacts]
+        inner = controller.controller if steered else controller
+        observed = ComOffsetObserver(inner, lambda: sim.measure().wrenches[rows])
+        controller = SeriesElasticController(robot, observed) if steered else observed
     if any(spec.push_force):
         sim.add_push(
             spec.push_frame, spec.push_force, start=spec.push_start, duration=spec.push_duration

@@ -1,0 +1,122 @@
+"""The CoM-offset observer: it learns a wrong model's offset, and is neutral on the exact one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import wbc
+from wbc.controllers import ComOffsetObserver
+from wbc.controllers.gains import with_stiffness_floor
+from wbc.exceptions import InvalidParameter
+from wbc.experiments.balance import BalanceSpec, controller_robot_for, run_balance
+
+CONTACTS = ("l_sole", "r_sole")
+
+
+@pytest.fixture(scope="module")
+def icub() -> wbc.Robot:
+    return wbc.load_robot("icub", geometry=False)
+
+
+def static_wrenches(robot: wbc.Robot, q: np.ndarray) -> np.ndarray:
+    """Contact wrenches that hold the TRUE robot at rest at q, shared by the two feet.
+
+    Independent of the observer's formula: the two feet carry equal forces and the foot
+    torques that make the total wrench about the world origin equal to minus gravity's
+    (m g ẑ at the true CoM c): Σ f_i = m g ẑ, Σ p_i × f_i + τ_i = c × m g ẑ. Shape (2, 6).
+    """
+    model, data = robot.model, robot.model.createData()
+    com = pin.centerOfMass(model, data, q)
+    pin.updateFramePlacements(model, data)
+    weight = pin.computeTotalMass(model) * np.linalg.norm(model.gravity.linear)
+    force = np.array([0.0, 0.0, weight / 2])
+    moment = np.cross(com, 2 * force)
+    feet = [data.oMf[robot.contact(c).frame_id].translation for c in CONTACTS]
+    for p in feet:
+        moment -= np.cross(p, force)
+    return np.array([np.concatenate([force, moment / 2]) for _ in feet])
+
+
+def test_observer_converges_to_the_injected_offset(icub: wbc.Robot) -> None:
+    # the controller's model has its whole-body CoM 20 mm forward and 10 mm left at q0
+    spec = BalanceSpec(com_error=(0.02, 0.01, 0.0))
+    believed = controller_robot_for(spec, icub)
+    controller = wbc.momentum_balance(believed, CONTACTS)
+    q = controller.q_desired
+    truth = static_wrenches(icub, q)
+    observer = ComOffsetObserver(controller, lambda: truth, bandwidth=2.0)
+    v = np.zeros(icub.nv)
+    for k in range(4001):  # 4 s at 1 kHz: two cascaded lags at 2 rad/s, e^(-8)(1 + 8) < 1e-2
+        observer.compute(k * 1e-3, q, v)
+    model_com = pin.centerOfMass(believed.model, believed.model.createData(), q)
+    true_com = pin.centerOfMass(icub.model, icub.model.createData(), q)
+    injected = (model_com - true_com)[:2]
+    # the offset is exactly what the CoM error was built to be at q0 (scaled masses aside)
+    np.testing.assert_allclose(injected, [0.02, 0.01], atol=1e-9)
+    # the residual of the two-lag filter after 4 s is 9 e^-8 ≈ 3e-3 of the step; the
+    # estimate divides by the model's weight, exact here (the CoM error keeps the masses)
+    np.testing.assert_allclose(observer.offset[:2], injected, atol=5e-3 * 0.02)
+    # the controller is driven to put its model CoM at x_d + ê
+    x_d = controller.com_reference.sample(4.0)[0] - observer.reference.shift
+    np.testing.assert_allclose(observer.reference.shift[:2], observer.offset[:2], atol=1e-15)
+    assert np.linalg.norm(x_d - controller.com_desired0) < 1e-12  # Constant reference
+
+
+def test_observer_is_neutral_on_the_exact_model(icub: wbc.Robot) -> None:
+    plain = wbc.momentum_balance(icub, CONTACTS)
+    observed = wbc.momentum_balance(icub, CONTACTS)
+    q = plain.q_desired
+    truth = static_wrenches(icub, q)
+    for feedforward in (False, True):
+        observer = ComOffsetObserver(observed, lambda: truth, feedforward=feedforward)
+        rng = np.random.default_rng(3)
+        for k in range(50):
+            v = 1e-3 * rng.standard_normal(icub.nv)
+            tau_plain = plain.compute(k * 1e-3, q, v)
+            tau_obs = observer.compute(k * 1e-3, q, v)
+            # the residual of the exact static wrenches is rounding (~1e-13 N·m on 300 N), so
+            # the shift is ~1e-15 m and Δτ ~1e-13 N·m: the torques agree to rounding
+            np.testing.assert_allclose(tau_obs, tau_plain, atol=1e-9)
+        assert np.abs(observer.residual).max() < 1e-9
+
+
+def test_observer_rejects_bad_input(icub: wbc.Robot) -> None:
+    controller = wbc.momentum_balance(icub, CONTACTS)
+    with pytest.raises(InvalidParameter):
+        ComOffsetObserver(controller, lambda: np.zeros((2, 6)), bandwidth=0.0)
+    with pytest.raises(InvalidParameter):
+        ComOffsetObserver(controller, lambda: np.zeros((2, 6)), bandwidth=float("nan"))
+
+
+def test_stiffness_floor_raises_only_the_soft_joints(icub: wbc.Robot) -> None:
+    base = wbc.momentum_balance(icub, CONTACTS)
+    kp0 = np.diag(base.gains.posture_kp)
+    base.state.update(base.q_desired, np.zeros(icub.nv))
+    m_bar = np.diag(base.state.block_diagonal()[0])
+    floor = float(np.median(kp0 * m_bar))  # half the joints are softer than this
+    floored = wbc.momentum_balance(icub, CONTACTS, posture_stiffness_floor=floor)
+    kp1 = np.diag(floored.gains.posture_kp)
+    np.testing.assert_array_equal(kp1, np.maximum(kp0, floor / m_bar))
+    assert (kp1 * m_bar >= floor * (1 - 1e-12)).all()
+    assert (kp1 > kp0).any() and (kp1 == kp0).any()
+    same = with_stiffness_floor(base.gains, m_bar, 0.0)
+    assert same is base.gains
+    with pytest.raises(InvalidParameter):
+        with_stiffness_floor(base.gains, m_bar, -1.0)
+
+
+def test_closed_loop_observer_removes_a_small_com_error() -> None:
+    # CI-sized: 6 s, two feet, frictional, holding still, the model's CoM 2 mm forward
+    # (within what the law tolerates uncorrected). Without the observer the true CoM sits
+    # ~2 mm off the reference (the model's CoM is driven onto it); with it, the reference
+    # shift removes most of that after 5 s (two 0.5 s lags: e^-10 of the step is left,
+    # plus what the joint drift changes in the offset).
+    common = dict(duration=6.0, amplitude=0.0, com_error=(0.002, 0.0, 0.0))
+    plain = run_balance(BalanceSpec(**common), progress=False)  # type: ignore[arg-type]
+    observed = run_balance(BalanceSpec(**common, observer=True), progress=False)  # type: ignore[arg-type]
+    assert plain.bounded and observed.bounded
+    assert plain.true_com_error_max_m is not None and observed.true_com_error_max_m is not None
+    assert plain.true_com_error_max_m > 1.5e-3
+    assert observed.true_com_error_max_m < 0.5 * plain.true_com_error_max_m
