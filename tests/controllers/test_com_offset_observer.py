@@ -71,15 +71,37 @@ def test_observer_is_neutral_on_the_exact_model(icub: wbc.Robot) -> None:
     truth = static_wrenches(icub, q)
     for feedforward in (False, True):
         observer = ComOffsetObserver(observed, lambda: truth, feedforward=feedforward)
-        rng = np.random.default_rng(3)
+        # a constant measured state (q^d, a small twist): L is constant, so L̇ = 0 and the
+        # residual is the static wrenches' rounding
+        v = 1e-3 * np.random.default_rng(3).standard_normal(icub.nv)
         for k in range(50):
-            v = 1e-3 * rng.standard_normal(icub.nv)
             tau_plain = plain.compute(k * 1e-3, q, v)
             tau_obs = observer.compute(k * 1e-3, q, v)
             # the residual of the exact static wrenches is rounding (~1e-13 N·m on 300 N), so
             # the shift is ~1e-15 m and Δτ ~1e-13 N·m: the torques agree to rounding
             np.testing.assert_allclose(tau_obs, tau_plain, atol=1e-9)
         assert np.abs(observer.residual).max() < 1e-9
+
+
+@pytest.mark.parametrize("contacts", [CONTACTS, ("l_sole",)])
+def test_observer_keeps_the_law_stable_at_rest(icub: wbc.Robot, contacts: tuple[str, ...]) -> None:
+    from wbc.analysis import linearize
+    from wbc.controllers import linearize_observed
+
+    law = linearize(wbc.momentum_balance(icub, contacts, welded=True))
+    observer = ComOffsetObserver(
+        wbc.momentum_balance(icub, contacts, welded=True), lambda: np.zeros((len(contacts), 6))
+    )
+    observed = linearize_observed(observer)
+    assert observed.n_states == law.n_states + 6
+    assert observed.max_real < 0
+    # the law's slowest mode is not the observer's: it stays where it was, to the central
+    # differences' accuracy (O(eps²) truncation, O(1e-16/eps) rounding on rates of ~10³)
+    assert abs(observed.max_real - law.max_real) < 1e-4 * abs(law.max_real)
+    # every eigenvalue of the law is still one of the loop's (relative distance; the
+    # observer's coupling through L̇ moves them by a few 1e-3 at most, measured 2.3e-3)
+    for lam in law.eigenvalues:
+        assert np.min(np.abs(observed.eigenvalues - lam)) < 1e-2 * max(1.0, abs(lam))
 
 
 def test_observer_rejects_bad_input(icub: wbc.Robot) -> None:

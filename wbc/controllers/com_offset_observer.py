@@ -14,44 +14,53 @@ M_x = −(c_m − c)_y F_z and M_y = (c_m − c)_x F_z: the measured centre of p
 CoM's ground projection, and the offset e = c_m − c has horizontal part
 e_xy = (M_y, −M_x) / F_z. The vertical force tells the true weight, F_z = m g (+ m z̈).
 
-**The observer.** It estimates the *residual wrench* r = (F_z − m̂ (g + z̈_d), M_x, M_y)
-[N, N·m, N·m], what the feet carry beyond what the model expects (the model expects its own
-weight and no moment about its CoM; z̈_d is the reference's vertical acceleration), with a
-first-order low-pass of bandwidth ω_o (``bandwidth``, default 2 rad/s: a time constant of
-0.5 s, so a constant model error is learnt to 1 % in 2.3 s, well inside the 5 s before the
-true-CoM metric; and 2 rad/s is below the momentum loop's, so the balance loop sees a slowly
-varying correction). Its discrete update per tick is r̂ ← r̂ + (1 − e^(−ω_o Δt)) (r − r̂). The
-horizontal acceleration terms (m ẍ in F, the CoM's sway under the sinusoid) cancel out of M
-exactly, because M is taken about the model's CoM with the measured total force; only the
-true centroidal angular-momentum rate L̇ enters r, and the filter attenuates it.
+**The observer.** It estimates the *residual wrench* r = (F_z − m̂ (g + z̈_d), M_x − L̇_x,
+M_y − L̇_y) [N, N·m, N·m], what the feet carry beyond what the model expects: its own weight
+(z̈_d the reference's vertical acceleration) and, about its CoM, the rate of its centroidal
+angular momentum L̇ (the model's L = A_G^ω(q) ν at the measured state, world axes,
+differenced over the tick). Subtracting L̇ matters: right after a model error starts to act,
+the feet do not carry the missing moment yet, the body's angular momentum absorbs it, and a
+wrench-only estimate would lag by the whole transient. The horizontal accelerations (m ẍ in
+F under the sinusoid) drop out of M exactly, because M is taken about the model's CoM with
+the measured total force.
+
+The filter is two cascaded first-order lags of bandwidth ω_o each (``bandwidth``, default
+10 rad/s), r̂₁ ← r̂₁ + α (r − r̂₁), r̂ ← r̂ + α (r̂₁ − r̂), α = 1 − e^(−ω_o Δt). Why two: the
+``default`` law's postural reference differentiates the CoM reference twice by finite
+differences over one tick (:class:`wbc.tasks.posture_reference.ComConsistentPosture`), so the
+shift must have a bounded second derivative (ω_o² times the residual's noise), which one
+lag does not give (measured: a single lag at 2 rad/s made the closed loop diverge within
+0.3 s on the *exact* model, the noise of r amplified by 1/Δt²). Why 10 rad/s: measured, a
+20 mm error makes the joints drift by a radian within 0.2–0.3 s; at 2 rad/s the estimate
+arrives too late, at 10 rad/s (a 0.1 s lag per stage, the error learnt to 1 % in ≈ 0.66 s)
+the joints stay within 0.4 rad and come back. The noise it passes is small: 1 N / 0.05 N·m
+per sample on a 280 N robot is ~2 mm of CoM per sample, ×√(α/2) ≈ 0.14 mm after one stage.
 
 **The correction.** Two parts, both outside the compiled tick (which runs unchanged):
 
 1. *Reference shift*: the controller is given x_d + ê, ê = (r̂_My, −r̂_Mx, 0) / (m̂ g + r̂_F),
    so that its model CoM settles at x_d + ê and the true CoM, c = c_m − e, at x_d.
-2. *Wrench feed-forward*: the model's torques τ_k would make the feet carry the model's
-   wrench; the truth needs r̂ more. With the feet fixed, the torque change
-   Δτ = −S_a Jᵀ Δf (J the stacked LOCAL_WORLD_ALIGNED contact Jacobians, S_a the actuated
-   columns) changes the contact wrenches by exactly Δf and accelerates nothing: it cancels
-   in the joint rows and is balanced by r̂ in the base rows. Δf shares r̂ equally among the
-   feet (vertical force r̂_F / n each, and the moment about c_m that remains, split equally
-   as foot torques). Without it the angular-momentum integral has to produce the missing
-   moment m g e by a joint error J_G^ω Δq, which the M̄-weighted posture lets the light
-   joints (the arms) supply by drifting away: the failure this module removes.
+2. *Wrench feed-forward*: the model error is taken as an external wrench w = −r̂ (about c_m)
+   on one body B (``body``; default the heaviest, where a whole-body CoM error is most
+   likely the largest mass's, as :class:`wbc.experiments.BalanceSpec` injects it). With
+   the feet fixed, Δτ = −S_a (Jᵀ Δf + J_Bᵀ w) (J the stacked LOCAL_WORLD_ALIGNED contact
+   Jacobians, J_B body B's at its joint origin, S_a the actuated columns, Δf = r̂ shared
+   equally among the feet) cancels w in the joint rows and makes the feet carry Δf, which
+   balances it in the base rows: the model's torques plus Δτ hold the true robot where they
+   would hold the model. Without it the angular-momentum integral has to produce the
+   missing moment m g e by a joint error J_G^ω Δq, which the M̄-weighted posture lets the
+   light joints (the arms) and the torso supply by drifting away: the failure measured in
+   issue #16.
 
-**At rest on the exact model** r = (0, 0, 0) at the equilibrium (the contact wrenches are
-the model's), so ê = 0, Δτ = 0: the equilibrium and the closed loop's torques are today's.
-Linearized, the observer adds the three states r̂ with ṙ̂ = ω_o (r(x, ẋ) − r̂), where r
-depends on the state only through L̇ (a second-order quantity at rest: zero on the exact
-model in statics): :func:`linearize_observed` computes the augmented state matrix by the
-same finite differences as :func:`wbc.analysis.linearize`, and the tests check that its
-eigenvalues are the law's plus three at −ω_o (to the finite differences' accuracy), with
-max Re λ < 0.
+**At rest on the exact model** r = 0 at the equilibrium (the contact wrenches are the
+model's and L̇ = 0), so ê = 0, Δτ = 0: the equilibrium and the torques are today's (tested).
+Linearized, the observer adds six states (r̂₁, r̂): :func:`linearize_observed` computes the
+augmented state matrix by the same finite differences as :func:`wbc.analysis.linearize`.
 
-What it does not see: the CoM height (no static wrench measures it) and a wrong body's
-effect on the joint torques beyond the whole-body gravity wrench (a wrong arm mass still
-needs the arm's posture to hold it: the postural stiffness floor of
-:class:`wbc.controllers.BalanceGains` users, ``posture_stiffness_floor``).
+What it does not see: the CoM height (no static wrench measures it), and errors spread over
+many bodies (mass spread), whose joint torques the single-body feed-forward attributes to B:
+the rest is left to the posture (``posture_stiffness_floor`` of
+:func:`wbc.momentum_balance` raises the light joints' stiffness).
 """
 
 from __future__ import annotations
@@ -70,8 +79,8 @@ from ..exceptions import ConfigError, InvalidParameter
 from ..model.robot import Robot
 from ..references.com_trajectories import ComReference, Constant
 
-DEFAULT_BANDWIDTH = 2.0
-"""ω_o of the observer's low-pass [rad/s] (module docstring: why 2)."""
+DEFAULT_BANDWIDTH = 10.0
+"""ω_o of each of the observer's two lags [rad/s] (module docstring: why 10)."""
 MIN_LOAD_FRACTION = 0.5
 """The observer updates only while the feet carry at least this fraction of the model's
 weight (before the first period's wrenches, and while falling, it holds its estimate)."""
@@ -115,8 +124,10 @@ class ComOffsetObserver:
             each contact frame's origin, LOCAL_WORLD_ALIGNED [N, N·m] (e.g. rows of
             :meth:`wbc.Simulator.measure`'s ``wrenches``, through its measurement model).
         bandwidth: ω_o of the residual's low-pass [rad/s] (> 0).
-        feedforward: Add the wrench feed-forward Δτ (default off: measured, it made the
-            torso-body CoM error of ``BalanceSpec.com_error`` worse, see the README).
+        feedforward: Add the wrench feed-forward Δτ (else only the reference shift).
+        body: The link whose body the model error is attributed to (the feed-forward's
+            external wrench acts there; module docstring); None: the heaviest body, where a
+            whole-body CoM error is the largest mass's.
 
     Raises:
         ConfigError: The controller has no ``com_reference`` or no floating base.
@@ -128,7 +139,8 @@ class ComOffsetObserver:
         controller: Any,
         wrenches: Callable[[], np.ndarray],
         bandwidth: float = DEFAULT_BANDWIDTH,
-        feedforward: bool = False,
+        feedforward: bool = True,
+        body: str | None = None,
     ) -> None:
         if not (isinstance(bandwidth, int | float) and math.isfinite(bandwidth) and bandwidth > 0):
             raise InvalidParameter("bandwidth", bandwidth, "must be a finite number > 0 [rad/s]")
@@ -149,6 +161,11 @@ class ComOffsetObserver:
         controller.com_reference = self.reference
         self._data = robot.model.createData()
         self._frames = [robot.contact(c).frame_id for c in self.contacts]
+        model = robot.model
+        if body is None:
+            self.body_joint = int(np.argmax([inertia.mass for inertia in model.inertias]))
+        else:
+            self.body_joint = int(model.frames[robot.frame_id(body)].parentJoint)
         self.mass = float(pin.computeTotalMass(robot.model))
         self.gravity = float(np.linalg.norm(robot.model.gravity.linear))
         #: Filtered residual r̂ = (F_z, M_x, M_y) [N, N·m, N·m] (module docstring): the
@@ -156,6 +173,7 @@ class ComOffsetObserver:
         self.residual = np.zeros(3)
         self.residual_stage1 = np.zeros(3)
         self._last_t: float | None = None
+        self._last_angular: np.ndarray | None = None
         self._status: Any = None
 
     # ------------------------------------------------------------ estimates
@@ -204,7 +222,14 @@ class ComOffsetObserver:
         com = pin.centerOfMass(model, data, q, False)
         delta_f = self._wrench_share(com, residual)
         jac = np.vstack([pin.getFrameJacobian(model, data, f, _LWA) for f in self._frames])
-        return tau - (jac[:, self.robot.actuated_v].T @ delta_f)
+        # the model error as an external wrench w = −r on the body, at its joint's origin
+        origin = data.oMi[self.body_joint].translation
+        force = np.array([0.0, 0.0, -residual[0]])
+        moment = -np.array([residual[1], residual[2], 0.0]) + np.cross(com - origin, force)
+        j_body = pin.getJointJacobian(model, data, self.body_joint, _LWA)
+        act = self.robot.actuated_v
+        generalized = jac[:, act].T @ delta_f + j_body[:, act].T @ np.concatenate([force, moment])
+        return tau - generalized
 
     def _offset_of(self, residual: np.ndarray) -> np.ndarray:
         weight = self.mass * self.gravity + residual[0]
@@ -234,9 +259,18 @@ class ComOffsetObserver:
         start = time.perf_counter()
         q, v = self.robot.check_state(q, v)
         r = self.measured_residual(q, self.wrenches(), t)
+        # the moment the feet carry is L̇ + (c − c_m) × F: take out the model's L̇ (about c_m,
+        # world axes, a backward difference over the tick)
+        momentum = pin.computeCentroidalMomentum(self.robot.model, self._data, q, v)
+        angular = momentum.angular.copy()
+        dt = 0.0 if self._last_t is None else max(0.0, t - self._last_t)
+        rate_known = self._last_angular is not None and dt > 0
+        if rate_known:
+            r[1:] -= (angular[:2] - self._last_angular[:2]) / dt  # type: ignore[index]
+        self._last_angular = angular
         weight = self.mass * self.gravity
-        if np.isfinite(r).all() and r[0] + weight >= MIN_LOAD_FRACTION * weight:
-            dt = 0.0 if self._last_t is None else max(0.0, t - self._last_t)
+        loaded = np.isfinite(r).all() and r[0] + weight >= MIN_LOAD_FRACTION * weight
+        if loaded and rate_known:
             gain = -math.expm1(-self.bandwidth * dt)
             self.residual_stage1 += gain * (r - self.residual_stage1)
             self.residual += gain * (self.residual_stage1 - self.residual)
@@ -274,6 +308,7 @@ class _ObservedLoop(RigidClosedLoop):
         self.observer = observer
         self.estimate = np.zeros(3)
         self.last_wrenches = np.zeros((len(self.contacts), 6))
+        self.last_momentum_rate = np.zeros(3)
 
     def acceleration(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         robot, model, data = self.robot, self.model, self.data
@@ -299,38 +334,43 @@ class _ObservedLoop(RigidClosedLoop):
         sol = np.linalg.solve(kkt, np.concatenate([robot.actuation_matrix @ tau - h, -drift]))
         # M ν̇ + Jᵀ λ = S τ − h: the contact wrenches on the robot are f = −λ
         self.last_wrenches = -sol[nv:].reshape(-1, 6)
-        return sol[:nv]
+        a = sol[:nv]
+        pin.computeCentroidalMomentumTimeVariation(model, data, q, v, a)
+        self.last_momentum_rate = data.dhg.angular.copy()
+        return a
 
     def augmented_rates(self, z: np.ndarray) -> np.ndarray:
-        """(ẋ, ṙ̂) at z = (x, r̂), shape (2 n_s + 3,)."""
+        """(ẋ, ṙ̂₁, ṙ̂) at z = (x, r̂₁, r̂), shape (2 n_s + 6,)."""
         n = 2 * self.ns
-        self.estimate = z[n:]
+        stage1, self.estimate = z[n : n + 3], z[n + 3 :]
         xdot = self.rates(z[:n])
-        s = z[: self.ns]
-        q = self.configuration(s)
+        q = self.configuration(z[: self.ns])
         r = self.observer.measured_residual(q, self.last_wrenches, self.t)
-        return np.concatenate([xdot, self.observer.bandwidth * (r - z[n:])])
+        r[1:] -= self.last_momentum_rate[:2]
+        w = self.observer.bandwidth
+        return np.concatenate([xdot, w * (r - stage1), w * (stage1 - self.estimate)])
 
 
 def linearize_observed(
     observer: ComOffsetObserver, eps: float = 1e-6, t: float = 0.0
 ) -> Linearization:
-    """Linearize the observer's closed loop with rigid contacts, its three states included.
+    """Linearize the observer's closed loop with rigid contacts, its six states included.
 
-    The state is z = (s, ṡ, r̂): :func:`wbc.analysis.linearize`'s minimal coordinates plus
-    the filtered residual, with ṙ̂ = ω_o (r − r̂), r from the contact wrenches of the
-    constrained dynamics (the rigid contacts' multipliers). Central finite differences, step
-    ``eps`` [rad, rad/s] on x and ``eps`` × 10⁴ [N, N·m] on r̂ (a wrench of 10⁻² N on a
-    300 N robot moves the reference by ~10⁻⁵ m, as ``eps`` moves the joints).
+    The state is z = (s, ṡ, r̂₁, r̂): :func:`wbc.analysis.linearize`'s minimal coordinates
+    plus the two filter stages, ṙ̂₁ = ω_o (r − r̂₁), ṙ̂ = ω_o (r̂₁ − r̂), r from the contact
+    wrenches of the constrained dynamics (the rigid contacts' multipliers) minus L̇ (the
+    centroidal angular-momentum rate of the same accelerations). Central finite
+    differences, step ``eps`` [rad, rad/s] on x and ``eps`` × 10⁴ [N, N·m] on the filter
+    states (a 10⁻² N·m residual moves the reference by ~4·10⁻⁵ m, as ``eps`` the joints).
 
     Returns:
         The augmented :class:`wbc.analysis.Linearization` (``basis`` is the joint basis Z).
     """
     start = time.perf_counter()
     loop = _ObservedLoop(observer, t)
-    n = 2 * loop.ns + 3
+    n = 2 * loop.ns + 6
     steps = np.full(n, eps)
-    steps[-3:] = eps * 1e4
+    steps[-6:] = eps * 1e4
     a_mat = np.zeros((n, n))
     for i in range(n):
         dz = np.zeros(n)
