@@ -46,21 +46,23 @@ def test_observer_converges_to_the_injected_offset(icub: wbc.Robot) -> None:
     controller = wbc.momentum_balance(believed, CONTACTS)
     q = controller.q_desired
     truth = static_wrenches(icub, q)
-    observer = ComOffsetObserver(controller, lambda: truth, bandwidth=2.0)
+    observer = ComOffsetObserver(controller, lambda: truth)  # lags at 10 rad/s, shift's at 2
     v = np.zeros(icub.nv)
-    for k in range(4001):  # 4 s at 1 kHz: two cascaded lags at 2 rad/s, e^(-8)(1 + 8) < 1e-2
+    for k in range(4001):  # 4 s at 1 kHz
         observer.compute(k * 1e-3, q, v)
     model_com = pin.centerOfMass(believed.model, believed.model.createData(), q)
     true_com = pin.centerOfMass(icub.model, icub.model.createData(), q)
     injected = (model_com - true_com)[:2]
     # the offset is exactly what the CoM error was built to be at q0 (scaled masses aside)
     np.testing.assert_allclose(injected, [0.02, 0.01], atol=1e-9)
-    # the residual of the two-lag filter after 4 s is 9 e^-8 ≈ 3e-3 of the step; the
-    # estimate divides by the model's weight, exact here (the CoM error keeps the masses)
-    np.testing.assert_allclose(observer.offset[:2], injected, atol=5e-3 * 0.02)
+    # the two fast lags leave (1 + 40) e^-40 of the step after 4 s: rounding; the estimate
+    # divides by the model's weight, exact here (the CoM error keeps the masses)
+    np.testing.assert_allclose(observer.offset[:2], injected, atol=1e-9)
     # the controller is driven to put its model CoM at x_d + ê
     x_d = controller.com_reference.sample(4.0)[0] - observer.reference.shift
-    np.testing.assert_allclose(observer.reference.shift[:2], observer.offset[:2], atol=1e-15)
+    # the shift's own two lags (2 rad/s) on the fast estimate leave ≈ (1 + 8) e^-8 ≈ 3e-3
+    # of the step after 4 s (plus the fast lags' 0.1 s delay: < 5e-3 in all)
+    np.testing.assert_allclose(observer.reference.shift[:2], injected, atol=5e-3 * 0.02)
     assert np.linalg.norm(x_d - controller.com_desired0) < 1e-12  # Constant reference
 
 
@@ -93,11 +95,12 @@ def test_observer_keeps_the_law_stable_at_rest(icub: wbc.Robot, contacts: tuple[
         wbc.momentum_balance(icub, contacts, welded=True), lambda: np.zeros((len(contacts), 6))
     )
     observed = linearize_observed(observer)
-    assert observed.n_states == law.n_states + 6
+    assert observed.n_states == law.n_states + 12
     assert observed.max_real < 0
-    # the law's slowest mode is not the observer's: it stays where it was, to the central
-    # differences' accuracy (O(eps²) truncation, O(1e-16/eps) rounding on rates of ~10³)
-    assert abs(observed.max_real - law.max_real) < 1e-4 * abs(law.max_real)
+    # the slowest mode is the law's or the shift's lags (-ω_s), to the central differences'
+    # accuracy (O(eps²) truncation, O(1e-16/eps) rounding on rates of ~10³)
+    slowest = max(law.max_real, -observer.shift_bandwidth)
+    assert abs(observed.max_real - slowest) < 1e-3 * abs(slowest)
     # every eigenvalue of the law is still one of the loop's (relative distance; the
     # observer's coupling through L̇ moves them by a few 1e-3 at most, measured 2.3e-3)
     for lam in law.eigenvalues:

@@ -38,8 +38,13 @@ per sample on a 280 N robot is ~2 mm of CoM per sample, ×√(α/2) ≈ 0.14 mm 
 
 **The correction.** Two parts, both outside the compiled tick (which runs unchanged):
 
-1. *Reference shift*: the controller is given x_d + ê, ê = (r̂_My, −r̂_Mx, 0) / (m̂ g + r̂_F),
-   so that its model CoM settles at x_d + ê and the true CoM, c = c_m − e, at x_d.
+1. *Reference shift*: the controller is given x_d + ê_s, ê = (r̂_My, −r̂_Mx, 0) / (m g + r̂_F),
+   so that its model CoM settles at x_d + ê and the true CoM, c = c_m − e, at x_d. ê_s is ê
+   through two further lags of ``shift_bandwidth`` ω_s (default 2 rad/s): the shift only
+   has to be right after the transient (1 % of a step left after 3.3 s, inside the 5 s
+   before the true-CoM metric), and a fast one is a CoM step of the full error at the
+   start (measured: with ω_s = ω_o = 10 rad/s, 20 mm errors in −x, ±y stop within
+   0.2–0.4 s; with 2 rad/s they last until ≈ 2.5 s).
 2. *Wrench feed-forward*: the model error is taken as an external wrench w = −r̂ (about c_m)
    on one body B (``body``; default the heaviest, where a whole-body CoM error is most
    likely the largest mass's, as :class:`wbc.experiments.BalanceSpec` injects it). With
@@ -54,8 +59,10 @@ per sample on a 280 N robot is ~2 mm of CoM per sample, ×√(α/2) ≈ 0.14 mm 
 
 **At rest on the exact model** r = 0 at the equilibrium (the contact wrenches are the
 model's and L̇ = 0), so ê = 0, Δτ = 0: the equilibrium and the torques are today's (tested).
-Linearized, the observer adds six states (r̂₁, r̂): :func:`linearize_observed` computes the
-augmented state matrix by the same finite differences as :func:`wbc.analysis.linearize`.
+Linearized, the observer adds twelve states (the four lags): :func:`linearize_observed`
+computes the augmented state matrix by the same finite differences as
+:func:`wbc.analysis.linearize`; the law's eigenvalues are kept and the new ones sit near
+−ω_o and −ω_s, so max Re λ < 0 (tested).
 
 What it does not see: the CoM height (no static wrench measures it), and errors spread over
 many bodies (mass spread), whose joint torques the single-body feed-forward attributes to B:
@@ -81,6 +88,8 @@ from ..references.com_trajectories import ComReference, Constant
 
 DEFAULT_BANDWIDTH = 10.0
 """ω_o of each of the observer's two lags [rad/s] (module docstring: why 10)."""
+DEFAULT_SHIFT_BANDWIDTH = 2.0
+"""ω_s of the reference shift's two further lags [rad/s] (module docstring)."""
 MIN_LOAD_FRACTION = 0.5
 """The observer updates only while the feet carry at least this fraction of the model's
 weight (before the first period's wrenches, and while falling, it holds its estimate)."""
@@ -128,10 +137,11 @@ class ComOffsetObserver:
         body: The link whose body the model error is attributed to (the feed-forward's
             external wrench acts there; module docstring); None: the heaviest body, where a
             whole-body CoM error is the largest mass's.
+        shift_bandwidth: ω_s of the reference shift's two further lags [rad/s] (> 0).
 
     Raises:
         ConfigError: The controller has no ``com_reference`` or no floating base.
-        InvalidParameter: ``bandwidth`` not finite and > 0.
+        InvalidParameter: ``bandwidth`` or ``shift_bandwidth`` not finite and > 0.
     """
 
     def __init__(
@@ -141,9 +151,11 @@ class ComOffsetObserver:
         bandwidth: float = DEFAULT_BANDWIDTH,
         feedforward: bool = True,
         body: str | None = None,
+        shift_bandwidth: float = DEFAULT_SHIFT_BANDWIDTH,
     ) -> None:
-        if not (isinstance(bandwidth, int | float) and math.isfinite(bandwidth) and bandwidth > 0):
-            raise InvalidParameter("bandwidth", bandwidth, "must be a finite number > 0 [rad/s]")
+        for name, value in (("bandwidth", bandwidth), ("shift_bandwidth", shift_bandwidth)):
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise InvalidParameter(name, value, "must be a finite number > 0 [rad/s]")
         reference = getattr(controller, "com_reference", None)
         if not isinstance(reference, ComReference):
             raise ConfigError("the observer needs a controller with a com_reference")
@@ -155,6 +167,7 @@ class ComOffsetObserver:
         self.contacts: tuple[str, ...] = tuple(controller.contacts)
         self.q_desired: np.ndarray = controller.q_desired
         self.bandwidth = float(bandwidth)
+        self.shift_bandwidth = float(shift_bandwidth)
         self.feedforward = bool(feedforward)
         self.wrenches = wrenches
         self.reference = ShiftedReference(base=reference)
@@ -172,6 +185,10 @@ class ComOffsetObserver:
         #: second of two cascaded first-order stages (the first is :attr:`residual_stage1`).
         self.residual = np.zeros(3)
         self.residual_stage1 = np.zeros(3)
+        #: The residual the reference shift uses, r̂ through two more lags of
+        #: ``shift_bandwidth`` (the shift need not be fast; a fast one is a CoM step).
+        self.shift_residual = np.zeros(3)
+        self._shift_stage1 = np.zeros(3)
         self._last_t: float | None = None
         self._last_angular: np.ndarray | None = None
         self._status: Any = None
@@ -207,12 +224,22 @@ class ComOffsetObserver:
         return np.array([force[2] - self.mass * (self.gravity + ddz), moment[0], moment[1]])
 
     # ------------------------------------------------------------ the tick
-    def torque(self, t: float, q: np.ndarray, v: np.ndarray, residual: np.ndarray) -> np.ndarray:
-        """τ of the corrected controller for a given residual estimate, shape (na,) [N·m].
+    def torque(
+        self,
+        t: float,
+        q: np.ndarray,
+        v: np.ndarray,
+        residual: np.ndarray,
+        shift_residual: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """τ of the corrected controller for given residual estimates, shape (na,) [N·m].
 
-        Does not update the estimate (the linearization calls it with frozen estimates).
+        ``residual`` feeds the feed-forward, ``shift_residual`` (default: ``residual``) the
+        reference shift. Does not update the estimates (the linearization calls it with
+        frozen ones).
         """
-        self.reference.shift[:] = self._offset_of(residual)
+        shifted = residual if shift_residual is None else shift_residual
+        self.reference.shift[:] = self._offset_of(shifted)
         tau = np.asarray(self.controller.compute(t, q, v), dtype=float)
         if not self.feedforward:
             return tau
@@ -274,8 +301,11 @@ class ComOffsetObserver:
             gain = -math.expm1(-self.bandwidth * dt)
             self.residual_stage1 += gain * (r - self.residual_stage1)
             self.residual += gain * (self.residual_stage1 - self.residual)
+            slow = -math.expm1(-self.shift_bandwidth * dt)
+            self._shift_stage1 += slow * (self.residual - self._shift_stage1)
+            self.shift_residual += slow * (self._shift_stage1 - self.shift_residual)
         self._last_t = t
-        tau = self.torque(t, q, v, self.residual)
+        tau = self.torque(t, q, v, self.residual, self.shift_residual)
         status = self.controller.status
         x_d = self.reference.base.sample(t)[0]
         # the error against the commanded reference, not the shifted one
@@ -307,12 +337,13 @@ class _ObservedLoop(RigidClosedLoop):
         super().__init__(observer, t)
         self.observer = observer
         self.estimate = np.zeros(3)
+        self.shift_estimate = np.zeros(3)
         self.last_wrenches = np.zeros((len(self.contacts), 6))
         self.last_momentum_rate = np.zeros(3)
 
     def acceleration(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         robot, model, data = self.robot, self.model, self.data
-        tau = self.observer.torque(self.t, q, v, self.estimate)
+        tau = self.observer.torque(self.t, q, v, self.estimate, self.shift_estimate)
         pin.computeAllTerms(model, data, q, v)
         pin.forwardKinematics(model, data, q, v, np.zeros(robot.nv))
         pin.updateFramePlacements(model, data)
@@ -340,24 +371,34 @@ class _ObservedLoop(RigidClosedLoop):
         return a
 
     def augmented_rates(self, z: np.ndarray) -> np.ndarray:
-        """(ẋ, ṙ̂₁, ṙ̂) at z = (x, r̂₁, r̂), shape (2 n_s + 6,)."""
+        """ż at z = (x, r̂₁, r̂, ŝ₁, ŝ) (the fast lags, then the shift's), shape (2 n_s + 12,)."""
         n = 2 * self.ns
-        stage1, self.estimate = z[n : n + 3], z[n + 3 :]
+        stage1, self.estimate = z[n : n + 3], z[n + 3 : n + 6]
+        shift1, self.shift_estimate = z[n + 6 : n + 9], z[n + 9 :]
         xdot = self.rates(z[:n])
         q = self.configuration(z[: self.ns])
         r = self.observer.measured_residual(q, self.last_wrenches, self.t)
         r[1:] -= self.last_momentum_rate[:2]
-        w = self.observer.bandwidth
-        return np.concatenate([xdot, w * (r - stage1), w * (stage1 - self.estimate)])
+        w, ws = self.observer.bandwidth, self.observer.shift_bandwidth
+        return np.concatenate(
+            [
+                xdot,
+                w * (r - stage1),
+                w * (stage1 - self.estimate),
+                ws * (self.estimate - shift1),
+                ws * (shift1 - self.shift_estimate),
+            ]
+        )
 
 
 def linearize_observed(
     observer: ComOffsetObserver, eps: float = 1e-6, t: float = 0.0
 ) -> Linearization:
-    """Linearize the observer's closed loop with rigid contacts, its six states included.
+    """Linearize the observer's closed loop with rigid contacts, its twelve states included.
 
-    The state is z = (s, ṡ, r̂₁, r̂): :func:`wbc.analysis.linearize`'s minimal coordinates
-    plus the two filter stages, ṙ̂₁ = ω_o (r − r̂₁), ṙ̂ = ω_o (r̂₁ − r̂), r from the contact
+    The state is z = (s, ṡ, r̂₁, r̂, ŝ₁, ŝ): :func:`wbc.analysis.linearize`'s minimal
+    coordinates plus the filter stages, ṙ̂₁ = ω_o (r − r̂₁), ṙ̂ = ω_o (r̂₁ − r̂), and the
+    shift's, ṡ̂₁ = ω_s (r̂ − ŝ₁), ṡ̂ = ω_s (ŝ₁ − ŝ); r from the contact
     wrenches of the constrained dynamics (the rigid contacts' multipliers) minus L̇ (the
     centroidal angular-momentum rate of the same accelerations). Central finite
     differences, step ``eps`` [rad, rad/s] on x and ``eps`` × 10⁴ [N, N·m] on the filter
@@ -368,9 +409,9 @@ def linearize_observed(
     """
     start = time.perf_counter()
     loop = _ObservedLoop(observer, t)
-    n = 2 * loop.ns + 6
+    n = 2 * loop.ns + 12
     steps = np.full(n, eps)
-    steps[-6:] = eps * 1e4
+    steps[-12:] = eps * 1e4
     a_mat = np.zeros((n, n))
     for i in range(n):
         dz = np.zeros(n)
