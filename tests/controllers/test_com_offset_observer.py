@@ -113,6 +113,12 @@ def test_observer_rejects_bad_input(icub: wbc.Robot) -> None:
         ComOffsetObserver(controller, lambda: np.zeros((2, 6)), bandwidth=0.0)
     with pytest.raises(InvalidParameter):
         ComOffsetObserver(controller, lambda: np.zeros((2, 6)), bandwidth=float("nan"))
+    with pytest.raises(InvalidParameter):
+        ComOffsetObserver(controller, lambda: np.zeros((2, 6)), shift_bandwidth=-1.0)
+    with pytest.raises(InvalidParameter):
+        BalanceSpec(observer="on")  # type: ignore[arg-type]
+    with pytest.raises(InvalidParameter):
+        BalanceSpec(posture_stiffness_floor=-1.0)
 
 
 def test_stiffness_floor_raises_only_the_soft_joints(icub: wbc.Robot) -> None:
@@ -130,18 +136,26 @@ def test_stiffness_floor_raises_only_the_soft_joints(icub: wbc.Robot) -> None:
     assert same is base.gains
     with pytest.raises(InvalidParameter):
         with_stiffness_floor(base.gains, m_bar, -1.0)
+    with pytest.raises(InvalidParameter):
+        wbc.momentum_balance(icub, CONTACTS, posture_stiffness_floor=float("inf"))
+    with pytest.raises(InvalidParameter):
+        wbc.momentum_balance(icub, CONTACTS, law="classical", posture_stiffness_floor=10.0)
 
 
 def test_closed_loop_observer_removes_a_small_com_error() -> None:
     # CI-sized: 6 s, two feet, frictional, holding still, the model's CoM 2 mm forward
     # (within what the law tolerates uncorrected). Without the observer the true CoM sits
     # ~2 mm off the reference (the model's CoM is driven onto it); with it, the reference
-    # shift removes most of that after 5 s (two 0.5 s lags: e^-10 of the step is left,
-    # plus what the joint drift changes in the offset).
+    # shift removes it.
     common = dict(duration=6.0, amplitude=0.0, com_error=(0.002, 0.0, 0.0))
     plain = run_balance(BalanceSpec(**common), progress=False)  # type: ignore[arg-type]
     observed = run_balance(BalanceSpec(**common, observer=True), progress=False)  # type: ignore[arg-type]
     assert plain.bounded and observed.bounded
     assert plain.true_com_error_max_m is not None and observed.true_com_error_max_m is not None
     assert plain.true_com_error_max_m > 1.5e-3
-    assert observed.true_com_error_max_m < 0.5 * plain.true_com_error_max_m
+    # what is left after 5 s: the shift's lags at 2 rad/s leave (1 + 10) e^-10 ≈ 5e-4 of
+    # the step (1e-3 mm), plus the law's own error at rest (0.015 mm measured without any
+    # model error); 0.1 mm is 5 % of the error removed (measured 0.004 mm)
+    assert observed.true_com_error_max_m < 1e-4
+    # and the wrench feed-forward keeps the posture: less joint error than uncorrected
+    assert observed.joint_error_max_rad < plain.joint_error_max_rad

@@ -181,7 +181,13 @@ class MomentumBalanceController:
             )
         self.momentum_gains = momentum
         self.state = CentroidalState(robot, contacts)
-        if posture_stiffness_floor != 0 and law != "classical":
+        if posture_stiffness_floor != 0 and law == "classical":
+            raise InvalidParameter(
+                "posture_stiffness_floor",
+                posture_stiffness_floor,
+                "only for the M̄-weighted posture (lemma2, default)",
+            )
+        if posture_stiffness_floor != 0:
             self.state.update(q_desired, np.zeros(robot.nv))
             m_bar = np.diag(self.state.block_diagonal()[0])[robot.actuated_v - robot.n_base]
             self.gains = with_stiffness_floor(self.gains, m_bar, posture_stiffness_floor)

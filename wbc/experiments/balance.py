@@ -174,6 +174,8 @@ class BalanceSpec:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise InvalidParameter(name, value, "must be an integer >= 0")
+        if not isinstance(self.observer, bool):
+            raise InvalidParameter("observer", self.observer, "must be true or false")
         if not 0.0 <= self.mass_spread < 1.0:
             raise InvalidParameter("mass_spread", self.mass_spread, "must be in [0, 1)")
         for name in ("push_force", "com_error"):
