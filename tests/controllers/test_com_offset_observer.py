@@ -87,8 +87,7 @@ def test_observer_is_neutral_on_the_exact_model(icub: wbc.Robot) -> None:
 
 @pytest.mark.parametrize("contacts", [CONTACTS, ("l_sole",)])
 def test_observer_keeps_the_law_stable_at_rest(icub: wbc.Robot, contacts: tuple[str, ...]) -> None:
-    from wbc.analysis import linearize
-    from wbc.controllers import linearize_observed
+    from wbc.analysis import linearize, linearize_observed
 
     law = linearize(wbc.momentum_balance(icub, contacts, welded=True))
     observer = ComOffsetObserver(

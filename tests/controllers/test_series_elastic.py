@@ -130,7 +130,8 @@ def test_closed_loop_tends_to_the_rigid_one_as_k_grows(rigid):
 def test_steered_springs_balance_on_frictional_feet_where_passive_ones_fail():
     """k = 5000 N·m/rad, two feet, frictional simulator, 3 s: the rigid-equivalent law
     balances with every QP OK; the passive-joint law cannot put a moment on the feet and
-    loses the QP (SOFT) and the robot."""
+    loses the QP: measured SOFT on 25 % and FAILED on 6 % of the ticks (with the four-corner
+    torsion rows it no longer loses the robot within 3 s, as it did before them)."""
 
     def spec(law):
         return BalanceSpec(
@@ -143,8 +144,8 @@ def test_steered_springs_balance_on_frictional_feet_where_passive_ones_fail():
     assert set(steered.qp_status_counts) == {"OK"}
     assert steered.com_rms_m < 5e-4 and steered.foot_slip_max_m < 1e-4
     passive = run_balance(spec("passive"), progress=False)
-    assert not passive.bounded
-    assert passive.qp_status_counts.get("SOFT", 0) > 0
+    lost = passive.qp_status_counts.get("SOFT", 0) + passive.qp_status_counts.get("FAILED", 0)
+    assert lost > 0.1 * sum(passive.qp_status_counts.values())
 
 
 def test_bad_configurations(rigid, elastic):

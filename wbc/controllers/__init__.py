@@ -1,6 +1,6 @@
 """Controllers: momentum-based balancing and its gains."""
 
-from .com_offset_observer import ComOffsetObserver, linearize_observed
+from .com_offset_observer import ComOffsetObserver
 from .gains import BalanceGains, MomentumGains, load_gains, preset_gains
 from .momentum_balance_controller import (
     LAWS,
@@ -18,7 +18,6 @@ __all__ = [
     "MomentumBalanceController",
     "MomentumGains",
     "SeriesElasticController",
-    "linearize_observed",
     "load_gains",
     "momentum_balance",
     "preset_gains",

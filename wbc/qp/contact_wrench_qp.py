@@ -30,7 +30,7 @@ import numpy as np
 from ..constraints.contact_wrench import ContactWrenchConstraint
 from ..exceptions import InfeasibleQP, InvalidParameter
 from .problem import INFINITY, Problem, Solution
-from .proxqp_solver import ProxQPSolver
+from .proxqp_solver import MAX_ITER_IN, ProxQPSolver
 
 OK, SOFT, FAILED = "OK", "SOFT", "FAILED"
 STATUSES = (OK, SOFT, FAILED)
@@ -84,7 +84,7 @@ class ContactWrenchQP:
         regularization: float = 1e-5,
         soft_weight: float = 1e4,
         max_iter: int = 300,
-        max_iter_in: int = 5,
+        max_iter_in: int = MAX_ITER_IN,
         time_limit: float | None = None,
     ) -> None:
         nc = len(constraints) if n_contacts is None else n_contacts

@@ -24,6 +24,16 @@ def _status_name(status: Any) -> str:
     return name
 
 
+MAX_ITER_IN = 20
+"""Default cap on proxsuite's inner (semi-smooth Newton) iterations per outer iteration.
+
+With 5, the soft contact-wrench solve was erratic: on one problem whose data differed only in
+their last bits (the memory layout of BLAS's buffers), it converged in 45 iterations or hit
+the 300-iteration cap (``tests/controllers/test_controller_math.py``,
+``test_torque_limits_are_respected``); with 20 it converges in 54–59 every time, and the hard
+QP of a normal tick, 1–5 iterations in all, never meets the cap."""
+
+
 class ProxQPSolver:
     """A warm-started dense ProxQP for problems of a fixed structure.
 
@@ -78,7 +88,7 @@ class ProxQPSolver:
         eps_abs: float = 1e-9,
         max_iter: int = 200,
         tolerance: float = 1e-6,
-        max_iter_in: int = 5,
+        max_iter_in: int = MAX_ITER_IN,
         time_limit: float | None = None,
     ) -> None:
         self.n, self.n_eq, self.n_in = n, n_eq, n_in

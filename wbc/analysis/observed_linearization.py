@@ -1,0 +1,110 @@
+"""Linearization of the balancing closed loop with a :class:`ComOffsetObserver` around it.
+
+The observer's filter states join the closed loop's (rigid contacts, minimal coordinates,
+finite differences, as :func:`wbc.analysis.linearize`); the estimate is frozen inside one
+evaluation of the dynamics and integrated as states of its own.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from ..controllers.com_offset_observer import ComOffsetObserver
+from .linearization import Linearization, RigidClosedLoop
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class _ObservedLoop(RigidClosedLoop):
+    """The rigid closed loop of an observer with a frozen estimate; keeps the wrenches."""
+
+    def __init__(self, observer: ComOffsetObserver, t: float) -> None:
+        super().__init__(observer, t)
+        self.observer = observer
+        self.estimate = np.zeros(3)
+        self.shift_estimate = np.zeros(3)
+        self.last_wrenches = np.zeros((len(self.contacts), 6))
+        self.last_momentum_rate = np.zeros(3)
+
+    def acceleration(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        robot, model, data = self.robot, self.model, self.data
+        tau = self.observer.torque(self.t, q, v, self.estimate, self.shift_estimate)
+        pin.computeAllTerms(model, data, q, v)
+        pin.forwardKinematics(model, data, q, v, np.zeros(robot.nv))
+        pin.updateFramePlacements(model, data)
+        h = data.nle - robot.elastic_torque(q, v)
+        jac = np.vstack(
+            [pin.getFrameJacobian(model, data, c.frame_id, _LWA) for c in self.contacts]
+        )
+        drift = np.concatenate(
+            [
+                pin.getFrameClassicalAcceleration(model, data, c.frame_id, _LWA).vector
+                for c in self.contacts
+            ]
+        )
+        nv, nc6 = robot.nv, jac.shape[0]
+        kkt = np.zeros((nv + nc6, nv + nc6))
+        kkt[:nv, :nv] = data.M
+        kkt[:nv, nv:] = jac.T
+        kkt[nv:, :nv] = jac
+        sol = np.linalg.solve(kkt, np.concatenate([robot.actuation_matrix @ tau - h, -drift]))
+        # M ν̇ + Jᵀ λ = S τ − h: the contact wrenches on the robot are f = −λ
+        self.last_wrenches = -sol[nv:].reshape(-1, 6)
+        a = sol[:nv]
+        pin.computeCentroidalMomentumTimeVariation(model, data, q, v, a)
+        self.last_momentum_rate = data.dhg.angular.copy()
+        return a
+
+    def augmented_rates(self, z: np.ndarray) -> np.ndarray:
+        """ż at z = (x, r̂₁, r̂, ŝ₁, ŝ) (the fast lags, then the shift's), shape (2 n_s + 12,)."""
+        n = 2 * self.ns
+        stage1, self.estimate = z[n : n + 3], z[n + 3 : n + 6]
+        shift1, self.shift_estimate = z[n + 6 : n + 9], z[n + 9 :]
+        xdot = self.rates(z[:n])
+        q = self.configuration(z[: self.ns])
+        r = self.observer.measured_residual(q, self.last_wrenches, self.t)
+        r[1:] -= self.last_momentum_rate[:2]
+        w, ws = self.observer.bandwidth, self.observer.shift_bandwidth
+        return np.concatenate(
+            [
+                xdot,
+                w * (r - stage1),
+                w * (stage1 - self.estimate),
+                ws * (self.estimate - shift1),
+                ws * (shift1 - self.shift_estimate),
+            ]
+        )
+
+
+def linearize_observed(
+    observer: ComOffsetObserver, eps: float = 1e-6, t: float = 0.0
+) -> Linearization:
+    """Linearize the observer's closed loop with rigid contacts, its twelve states included.
+
+    The state is z = (s, ṡ, r̂₁, r̂, ŝ₁, ŝ): :func:`wbc.analysis.linearize`'s minimal
+    coordinates plus the filter stages, ṙ̂₁ = ω_o (r − r̂₁), ṙ̂ = ω_o (r̂₁ − r̂), and the
+    shift's, ṡ̂₁ = ω_s (r̂ − ŝ₁), ṡ̂ = ω_s (ŝ₁ − ŝ); r from the contact
+    wrenches of the constrained dynamics (the rigid contacts' multipliers) minus L̇ (the
+    centroidal angular-momentum rate of the same accelerations). Central finite
+    differences, step ``eps`` [rad, rad/s] on x and ``eps`` × 10⁴ [N, N·m] on the filter
+    states (a 10⁻² N·m residual moves the reference by ~4·10⁻⁵ m, as ``eps`` the joints).
+
+    Returns:
+        The augmented :class:`wbc.analysis.Linearization` (``basis`` is the joint basis Z).
+    """
+    start = time.perf_counter()
+    loop = _ObservedLoop(observer, t)
+    n = 2 * loop.ns + 12
+    steps = np.full(n, eps)
+    steps[-12:] = eps * 1e4
+    a_mat = np.zeros((n, n))
+    for i in range(n):
+        dz = np.zeros(n)
+        dz[i] = steps[i]
+        a_mat[:, i] = (loop.augmented_rates(dz) - loop.augmented_rates(-dz)) / (2 * steps[i])
+    eig = np.linalg.eigvals(a_mat)
+    eig = eig[np.argsort(-eig.real, kind="stable")]
+    return Linearization(a_mat, eig, loop.basis, time.perf_counter() - start)
