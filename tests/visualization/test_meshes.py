@@ -51,7 +51,10 @@ def test_reader_puts_the_foot_along_its_sole_and_the_alternatives_do_not(icub):
     trimesh = pytest.importorskip("trimesh")
     pytest.importorskip("collada")
     scene = trimesh.load(gobj.meshPath)
-    mesh = scene.to_geometry() if isinstance(scene, trimesh.Scene) else scene
+    if isinstance(scene, trimesh.Scene):  # to_geometry from trimesh 4.5 on, dump before
+        mesh = scene.to_geometry() if hasattr(scene, "to_geometry") else scene.dump(True)
+    else:
+        mesh = scene
     raw = np.ptp(np.asarray(mesh.vertices), axis=0)
     z_up = np.ptp(read_collada(gobj.meshPath).vertices, axis=0)
     np.testing.assert_allclose(raw[[0, 2, 1]], z_up, atol=1e-6)  # y and z swapped
