@@ -181,10 +181,23 @@ class RigidClosedLoop:
         return np.concatenate([vb, dqj])
 
     # ------------------------------------------------------------ dynamics
+    def torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The controller's torques at (q, v), shape (na,)."""
+        return self.controller.compute(self.t, q, v)
+
     def acceleration(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Constrained forward dynamics ν̇ under the controller's torques, shape (nv,)."""
+        return self.contact_dynamics(q, v, self.torque(q, v))[0]
+
+    def contact_dynamics(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """ν̇, shape (nv,), and the contact wrenches on the robot, shape (n_c, 6), under tau.
+
+        The rigid contacts' KKT system M ν̇ + Jᵀ λ = S τ − h, J ν̇ = −J̇ ν (feet frames,
+        LOCAL_WORLD_ALIGNED); the wrenches the ground applies are f = −λ.
+        """
         robot, model, data = self.robot, self.model, self.data
-        tau = self.controller.compute(self.t, q, v)
         pin.computeAllTerms(model, data, q, v)
         pin.forwardKinematics(model, data, q, v, np.zeros(robot.nv))
         pin.updateFramePlacements(model, data)
@@ -204,7 +217,8 @@ class RigidClosedLoop:
         kkt[: robot.nv, robot.nv :] = jac.T
         kkt[robot.nv :, : robot.nv] = jac
         rhs = np.concatenate([robot.actuation_matrix @ tau - h, -drift])
-        return np.linalg.solve(kkt, rhs)[: robot.nv]
+        sol = np.linalg.solve(kkt, rhs)
+        return sol[: robot.nv], -sol[robot.nv :].reshape(-1, 6)
 
     def rates(self, x: np.ndarray) -> np.ndarray:
         """ẋ = (ṡ, s̈) at x = (s, ṡ), shape (2 n_s,)."""

@@ -29,33 +29,15 @@ class _ObservedLoop(RigidClosedLoop):
         self.last_wrenches = np.zeros((len(self.contacts), 6))
         self.last_momentum_rate = np.zeros(3)
 
+    def torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The observer's torques with the frozen estimates, shape (na,)."""
+        return self.observer.torque(self.t, q, v, self.estimate, self.shift_estimate)
+
     def acceleration(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        robot, model, data = self.robot, self.model, self.data
-        tau = self.observer.torque(self.t, q, v, self.estimate, self.shift_estimate)
-        pin.computeAllTerms(model, data, q, v)
-        pin.forwardKinematics(model, data, q, v, np.zeros(robot.nv))
-        pin.updateFramePlacements(model, data)
-        h = data.nle - robot.elastic_torque(q, v)
-        jac = np.vstack(
-            [pin.getFrameJacobian(model, data, c.frame_id, _LWA) for c in self.contacts]
-        )
-        drift = np.concatenate(
-            [
-                pin.getFrameClassicalAcceleration(model, data, c.frame_id, _LWA).vector
-                for c in self.contacts
-            ]
-        )
-        nv, nc6 = robot.nv, jac.shape[0]
-        kkt = np.zeros((nv + nc6, nv + nc6))
-        kkt[:nv, :nv] = data.M
-        kkt[:nv, nv:] = jac.T
-        kkt[nv:, :nv] = jac
-        sol = np.linalg.solve(kkt, np.concatenate([robot.actuation_matrix @ tau - h, -drift]))
-        # M ν̇ + Jᵀ λ = S τ − h: the contact wrenches on the robot are f = −λ
-        self.last_wrenches = -sol[nv:].reshape(-1, 6)
-        a = sol[:nv]
-        pin.computeCentroidalMomentumTimeVariation(model, data, q, v, a)
-        self.last_momentum_rate = data.dhg.angular.copy()
+        """ν̇, shape (nv,); keeps the contact wrenches and the angular momentum rate."""
+        a, self.last_wrenches = self.contact_dynamics(q, v, self.torque(q, v))
+        pin.computeCentroidalMomentumTimeVariation(self.model, self.data, q, v, a)
+        self.last_momentum_rate = self.data.dhg.angular.copy()
         return a
 
     def augmented_rates(self, z: np.ndarray) -> np.ndarray:
