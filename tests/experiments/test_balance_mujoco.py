@@ -37,6 +37,15 @@ def test_cli_balance_in_mujoco_with_json_and_replay(tmp_path: Path) -> None:
     assert len(keys) == 15  # frames at 0, 1/30, ..., 14/30 s (the last sample is at 0.499 s)
 
 
+def test_g1_balances_in_mujoco() -> None:
+    """The G1's declared soles (boxes from its foot spheres) carry it in MuJoCo too: 2 s of the
+    default sinusoid, every QP OK (measured over 3 s: CoM RMS 0.014 mm, slip 0.075 mm; the
+    embedded frictional simulator gives 0.011 mm and 0.003 mm over 10 s)."""
+    result = run_balance(BalanceSpec(robot="g1", sim="mujoco", duration=2.0), progress=False)
+    assert result.bounded and result.qp_status_counts == {"OK": 2000}
+    assert result.com_rms_m < 1e-4 and result.foot_slip_max_m < 5e-4
+
+
 def test_sweep_spec_with_the_mujoco_simulator() -> None:
     sweep = parse_sweep(
         {

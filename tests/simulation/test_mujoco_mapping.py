@@ -68,6 +68,7 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
 ROBOTS = {
     "icub": lambda: wbc.load_robot("icub", geometry=False),
     "talos": lambda: wbc.load_robot("talos", geometry=False),
+    "g1": lambda: wbc.load_robot("g1", geometry=False),
     # a joint locked away from zero: the MuJoCo body must turn by the locked angle
     "icub-elbow-locked": lambda: wbc.load_robot(
         "icub", locked_joints=("l_elbow", "r_shoulder_roll"), geometry=False
