@@ -1,4 +1,4 @@
-"""The ``wbc`` command line: ``balance``, ``stability``, ``sweep``, ``bench``, ``info``."""
+"""The ``wbc`` command: ``balance``, ``yoga``, ``stability``, ``sweep``, ``bench``, ``info``."""
 
 from __future__ import annotations
 
@@ -208,6 +208,75 @@ def _print_summary(result: Any) -> None:
         print(f"{key:<{width}}  {value}")
 
 
+def _cmd_yoga(args: argparse.Namespace) -> int:
+    from .experiments.yoga import run_yoga
+    from .model import load_robot
+
+    _check_outputs(args, "json", "plot", "record")
+    robot = load_robot(args.robot, geometry=bool(args.viz or args.record))
+    viewer = None
+    if args.viz:
+        from .visualization import Viewer
+
+        viewer = Viewer(robot)
+        print(f"meshcat viewer: {viewer.url}")
+    result = run_yoga(
+        robot,
+        sim=args.sim,
+        side=args.side,
+        duration=args.duration,
+        seed=args.seed,
+        postures=args.postures,
+        keep_series=bool(args.plot or args.record),
+        viewer=viewer,
+    )
+    summary = result.to_json()
+    for key in (
+        "completed",
+        "fell",
+        "fall_cause",
+        "qp_status_counts",
+        "max_stance_slip_mm",
+        "max_torque_jump_nm",
+        "max_torque_jump_at_switch_nm",
+        "touchdown_peak_force_n",
+        "swing_foot_tracking_rms_mm",
+        "com_error_rms_mm",
+        "duration_s",
+    ):
+        value = summary[key]
+        print(f"{key:<30}  {value:.3f}" if isinstance(value, float) else f"{key:<30}  {value}")
+    last = summary["phases"][-1]["name"] if summary["phases"] else "-"
+    print(f"{'phases':<30}  {len(summary['phases'])} (last: {last})")
+    if args.json:
+        _write_json(args.json, summary)
+    series = result.series
+    if args.record:
+        from .visualization import record_html
+
+        record_html(robot, series["time"], series["q"], args.record)
+        print(f"replay written to {args.record}")
+    if args.plot:
+        from .visualization import plot_yoga
+
+        names = list(robot.contacts)
+        wrenches = series["wrenches"]
+        plot_yoga(
+            {
+                "time": series["time"],
+                "com": series["com"],
+                "com_ref": series["com_ref"],
+                "contact_forces": {n: wrenches[:, i] for i, n in enumerate(names)},
+            },
+            summary["phases"],
+            args.plot,
+        )
+        print(f"plot written to {args.plot}")
+    if viewer is not None:
+        viewer.close()
+    return 0 if result.completed else 1
+
+
 def _cmd_stability(args: argparse.Namespace) -> int:
     from .analysis.linearization import linearize, linearize_analytic
     from .controllers import momentum_balance
@@ -310,6 +379,22 @@ def build_parser() -> argparse.ArgumentParser:
     bal.add_argument("--record", default=None, help="write an offline HTML replay")
     bal.add_argument("--plot", default=None, help="write a PNG of the run")
     bal.set_defaults(func=_cmd_balance)
+
+    from .behaviors.yoga import SIDES
+    from .experiments.yoga import YOGA_SIMULATORS
+
+    yoga = sub.add_parser("yoga", help="YOGA++: one foot, yoga postures, the other foot")
+    yoga.add_argument("--robot", default="icub", help=ROBOT_HELP)
+    yoga.add_argument("--sim", choices=YOGA_SIMULATORS, default="frictional")
+    yoga.add_argument("--side", choices=SIDES, default="both", help="stance foot(s)")
+    yoga.add_argument("--duration", type=float, default=None, help="cap on simulated time [s]")
+    yoga.add_argument("--postures", type=int, default=None, help="only the first N postures")
+    yoga.add_argument("--seed", type=int, default=None, help="perturb the initial state")
+    yoga.add_argument("--json", default=None, help="write the summary as JSON")
+    yoga.add_argument("--viz", action="store_true", help="show the run live in meshcat")
+    yoga.add_argument("--record", default=None, help="write an offline HTML replay")
+    yoga.add_argument("--plot", default=None, help="write a PNG: CoM, feet forces, phases")
+    yoga.set_defaults(func=_cmd_yoga)
 
     stab = sub.add_parser("stability", help="eigenvalues of the linearized closed loop")
     stab.add_argument("--robot", default="icub", help=ROBOT_HELP)

@@ -45,6 +45,48 @@ class FrameSpec:
 
 
 @dataclass(frozen=True)
+class YogaPosture:
+    """One posture of the YOGA++ sequence (declared for the stance on the first contact).
+
+    Attributes:
+        name: Posture name (the phase ``yoga_<i>_<name>`` in the log).
+        joints_deg: Joint name → angle [deg]; joints not named keep the previous posture's.
+        duration: Minimum-jerk transition to it [s].
+        hold: Time held once reached [s].
+    """
+
+    name: str
+    joints_deg: dict[str, float] = field(hash=False, compare=False)
+    duration: float = 1.5
+    hold: float = 1.0
+
+
+@dataclass(frozen=True)
+class YogaSpec:
+    """The ``[yoga]`` table: the YOGA++ sequence of :mod:`wbc.behaviors.yoga`.
+
+    Declared for the stance on the robot's first contact (the left foot), the second leg
+    swinging; the sequence on the other foot uses the mirror image (``mirror_prefixes``).
+
+    Attributes:
+        postures: The yoga postures, in order.
+        lift_height: How high the swing foot is lifted [m].
+        lift_duration: Minimum-jerk lift (and descent to just above the ground) [s].
+        com_duration: Minimum-jerk transition of the CoM over a sole or back [s].
+        contact_transition: Ramp of a contact's maximum normal force when it leaves or
+            arrives [s].
+        settle: Time spent in the two-feet and one-foot balancing states [s].
+    """
+
+    postures: tuple[YogaPosture, ...] = ()
+    lift_height: float = 0.06
+    lift_duration: float = 1.5
+    com_duration: float = 3.0
+    contact_transition: float = 0.5
+    settle: float = 1.0
+
+
+@dataclass(frozen=True)
 class RobotSpec:
     """One robot as declared in ``robots/<name>.toml``.
 
@@ -72,6 +114,7 @@ class RobotSpec:
         mirror_prefixes: (left, right) joint-name prefixes, e.g. ("l_", "r_"): the standing
             posture on the second contact is the mirror image of ``one_foot_posture_deg``
             (see :func:`wbc.model.mirror.mirror_posture`); empty: no mirror declared.
+        yoga: The YOGA++ sequence (``[yoga]``), or None when not declared.
         file: The TOML file this was read from.
     """
 
@@ -93,6 +136,7 @@ class RobotSpec:
     frames: tuple[FrameSpec, ...] = ()
     standing_posture_deg: dict[str, float] = field(default_factory=dict, hash=False, compare=False)
     mirror_prefixes: tuple[str, ...] = ()
+    yoga: YogaSpec | None = field(default=None, hash=False, compare=False)
     file: str = ""
 
     def resolve(self, location: str) -> Path:
@@ -136,7 +180,17 @@ _KEYS = (
     "frames",
     "standing_posture_deg",
     "mirror_prefixes",
+    "yoga",
 )
+_YOGA_KEYS = (
+    "postures",
+    "lift_height",
+    "lift_duration",
+    "com_duration",
+    "contact_transition",
+    "settle",
+)
+_YOGA_POSTURE_KEYS = ("name", "joints_deg", "duration", "hold")
 _CONTACT_KEYS = ("frame", "x", "y", "friction", "torsional_friction", "mesh")
 _FRAME_KEYS = ("parent", "xyz", "rpy")
 
@@ -231,7 +285,41 @@ def read_robot_spec(path: str | Path) -> RobotSpec:
         frames=frames,
         standing_posture_deg=standing,
         mirror_prefixes=mirror,
+        yoga=_yoga_spec(doc) if "yoga" in doc else None,
         file=str(path),
+    )
+
+
+def _yoga_spec(doc: Table) -> YogaSpec:
+    """The ``[yoga]`` table and its ``[[yoga.postures]]`` (at least one, unique names)."""
+    table = doc.table("yoga")
+    table.check_keys(_YOGA_KEYS, required=("postures",))
+    postures: list[YogaPosture] = []
+    for entry in table.tables("postures"):
+        entry.check_keys(_YOGA_POSTURE_KEYS, required=("name", "joints_deg"))
+        name = entry.string("name")
+        if not name or any(p.name == name for p in postures):
+            raise entry.error("name", "a non-empty name used once", name)
+        joints = _posture_table(entry, "joints_deg")
+        if not joints:
+            raise entry.error("joints_deg", "at least one joint = angle [deg]", {})
+        postures.append(
+            YogaPosture(
+                name=name,
+                joints_deg=joints,
+                duration=entry.number("duration", 1.5, low=0.0, strict=True),
+                hold=entry.number("hold", 1.0, low=0.0),
+            )
+        )
+    if not postures:
+        raise table.error("postures", "at least one [[yoga.postures]]", [])
+    return YogaSpec(
+        postures=tuple(postures),
+        lift_height=table.number("lift_height", 0.06, low=0.0, strict=True, high=0.5),
+        lift_duration=table.number("lift_duration", 1.5, low=0.0, strict=True),
+        com_duration=table.number("com_duration", 3.0, low=0.0, strict=True),
+        contact_transition=table.number("contact_transition", 0.5, low=0.0, strict=True),
+        settle=table.number("settle", 1.0, low=0.0),
     )
 
 

@@ -20,14 +20,12 @@ from ..exceptions import (
     require_number,
     require_positive,
 )
+from .minimum_jerk import check_duration, minimum_jerk_profile
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 #: Accepted sinusoid frequencies [Hz]: outside, the period 1/f or the acceleration a (2π f)²
 #: leave the range where the closed loop's arithmetic means anything (and soon overflow).
 FREQUENCY_RANGE = (1e-9, 1e9)
-#: Shortest minimum-jerk transition [s]: its acceleration grows as 1/T² (and 1/T² overflows
-#: to a division by zero near T = 1e-154).
-MIN_DURATION = 1e-9
 
 
 def _axis_index(axis: str) -> int:
@@ -45,10 +43,7 @@ def _vector3(name: str, value: object) -> tuple[float, float, float]:
 
 
 def _duration(name: str, value: float) -> float:
-    x = require_positive(name, value)
-    if x < MIN_DURATION:
-        raise InvalidParameter(name, value, f"must be >= {MIN_DURATION:g} s")
-    return x
+    return check_duration(name, value)
 
 
 @dataclass(frozen=True)
@@ -156,8 +151,7 @@ class Sinusoid(ComReference):
         s, ds, dds = a * sin, a * w * cos, -a * w * w * sin
         t_ramp = self.ramp_periods / self.frequency
         if t_ramp > 0 and t < t_ramp:
-            r, dr, ddr = _smoothstep(max(t, 0.0) / t_ramp)
-            dr, ddr = dr / t_ramp, ddr / t_ramp**2
+            r, dr, ddr = minimum_jerk_profile(t, 0.0, t_ramp)
             s, ds, dds = r * s, dr * s + r * ds, ddr * s + 2 * dr * ds + r * dds
         out = np.zeros((3, 3))
         i = _AXES[self.axis]
@@ -183,12 +177,7 @@ class MinimumJerk(ComReference):
     def offset(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Offset along the displacement and its derivatives."""
         d = np.asarray(self.displacement, dtype=float)
-        tau = min(max((t - self.start) / self.duration, 0.0), 1.0)
-        s = tau**3 * (10 - 15 * tau + 6 * tau**2)
-        ds = 30 * tau**2 * (1 - tau) ** 2 / self.duration
-        dds = 60 * tau * (1 - tau) * (1 - 2 * tau) / self.duration**2
-        if tau in (0.0, 1.0):
-            ds = dds = 0.0
+        s, ds, dds = minimum_jerk_profile(t, self.start, self.duration)
         return s * d, ds * d, dds * d
 
 
@@ -224,13 +213,3 @@ class Steps(ComReference):
             dx += b
             ddx += c
         return x, dx, ddx
-
-
-def _smoothstep(u: float) -> tuple[float, float, float]:
-    """C² smooth step 6u⁵ − 15u⁴ + 10u³ on [0, 1] and its two derivatives (in u)."""
-    u = min(max(u, 0.0), 1.0)
-    return (
-        u**3 * (10 - 15 * u + 6 * u * u),
-        30 * u * u * (1 - u) ** 2,
-        60 * u * (1 - u) * (1 - 2 * u),
-    )

@@ -8,7 +8,7 @@ works without them.
 from ._optional import MissingDependency
 from .meshes import MeshData, MeshError, load_mesh_file, read_collada, robot_visuals
 from .output import OutputNotWritable, check_writable
-from .plots import plot_balance, plot_comparison
+from .plots import plot_balance, plot_comparison, plot_yoga
 from .recording import Recorder, record_html
 from .scene import RobotScene
 from .server import ViewerError, start_server
@@ -27,6 +27,7 @@ __all__ = [
     "load_mesh_file",
     "plot_balance",
     "plot_comparison",
+    "plot_yoga",
     "read_collada",
     "record_html",
     "robot_visuals",

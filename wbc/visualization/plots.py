@@ -151,6 +151,71 @@ def plot_balance(log: Mapping[str, Any], path: str | os.PathLike[str] | None = N
     return figure
 
 
+def plot_yoga(
+    log: Mapping[str, Any],
+    phases: Sequence[Mapping[str, Any]],
+    path: str | os.PathLike[str] | None = None,
+) -> Any:
+    """Figure of a yoga run: CoM x, y with reference, feet f_z, and the phases along time.
+
+    Args:
+        log: ``time`` (T,), ``com`` and ``com_ref`` (T, 3) [m], ``contact_forces`` name →
+            (T, 6) (see the module docstring).
+        phases: ``[{name, start_s, end_s}]`` (:meth:`wbc.behaviors.StateMachine.phase_log`),
+            drawn as alternating bands with their names on the top panel.
+        path: Image file to write; None: no file.
+
+    Returns:
+        The :class:`matplotlib.figure.Figure`.
+
+    Raises:
+        OutputNotWritable: ``path`` cannot be written.
+        InvalidParameter: No ``time``, or an array of the wrong shape.
+        MissingDependency: matplotlib is not installed (extra ``plot``).
+    """
+    target = None if path is None else check_writable(path)
+    t = _time(log)
+    n = len(t)
+    com = _series(log, "com", n, 3)
+    com_ref = _series(log, "com_ref", n, 3)
+    forces = {k: _series({k: v}, k, n, 6) for k, v in (log.get("contact_forces") or {}).items()}
+    figure = _new_figure(3, width=11.0, row_height=2.6)
+    axes = figure.subplots(3, 1, sharex=True, squeeze=False)[:, 0]
+    for ax, axis in zip(axes[:2], (0, 1), strict=True):
+        if com is not None:
+            ax.plot(t, com[:, axis], label="CoM")
+        if com_ref is not None:
+            ax.plot(t, com_ref[:, axis], "--", label="reference")
+        ax.set_ylabel(f"CoM {'xy'[axis]} [m]", fontsize=8)
+        ax.legend(fontsize=7, loc="best")
+    for name, f in forces.items():
+        if f is not None:
+            axes[2].plot(t, f[:, 2], label=name)
+    axes[2].set_ylabel("f_z [N]", fontsize=8)
+    axes[2].legend(fontsize=7, loc="best")
+    for i, phase in enumerate(phases):
+        start = float(phase["start_s"])
+        end = float(phase["end_s"] if phase["end_s"] is not None else t[-1])
+        for ax in axes:
+            ax.axvspan(start, end, color="0.85" if i % 2 else "0.95", zorder=0)
+        axes[0].text(
+            0.5 * (start + end),
+            1.0,
+            str(phase["name"]),
+            rotation=90,
+            fontsize=5,
+            ha="center",
+            va="bottom",
+            transform=axes[0].get_xaxis_transform(),
+        )
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    if target is not None:
+        figure.savefig(target, dpi=100)
+    return figure
+
+
 def plot_comparison(
     logs: Mapping[str, Mapping[str, Any]],
     path: str | os.PathLike[str] | None = None,
