@@ -278,9 +278,9 @@ class YogaBehavior:
     def __call__(self, tick: Any) -> bool:
         """Callback of :func:`wbc.run`: step the machine, feed the references; True when done."""
         t = float(tick.sim.time)  # the next controller call is at t_{k+1}
+        self.signals = self.read_signals(t)
         if not self.machine.started:
             self.machine.start(float(tick.t))
-        self.signals = self.read_signals(t)
         self.machine.step(t, self.signals)
         if self._swing_ref is not None:
             self._track_swing(t)
