@@ -227,6 +227,7 @@ def _cmd_yoga(args: argparse.Namespace) -> int:
         duration=args.duration,
         seed=args.seed,
         postures=args.postures,
+        contact_transition=args.contact_transition,
         keep_series=bool(args.plot or args.record),
         viewer=viewer,
     )
@@ -389,6 +390,12 @@ def build_parser() -> argparse.ArgumentParser:
     yoga.add_argument("--side", choices=SIDES, default="both", help="stance foot(s)")
     yoga.add_argument("--duration", type=float, default=None, help="cap on simulated time [s]")
     yoga.add_argument("--postures", type=int, default=None, help="only the first N postures")
+    yoga.add_argument(
+        "--contact-transition",
+        type=float,
+        default=None,
+        help="contact force ramp [s] (default: the robot's [yoga]; 0: the abrupt switch)",
+    )
     yoga.add_argument("--seed", type=int, default=None, help="perturb the initial state")
     yoga.add_argument("--json", default=None, help="write the summary as JSON")
     yoga.add_argument("--viz", action="store_true", help="show the run live in meshcat")

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -59,6 +59,7 @@ class YogaResult:
     robot: str
     sim: str
     side: str
+    contact_transition_s: float
     completed: bool
     fell: bool
     fell_at_s: float | None
@@ -103,6 +104,7 @@ def run_yoga(
     seed: int | None = None,
     postures: int | None = None,
     spec: YogaSpec | None = None,
+    contact_transition: float | None = None,
     dt: float = 1e-3,
     keep_series: bool = False,
     viewer: Any = None,
@@ -119,6 +121,8 @@ def run_yoga(
         seed: Perturb the initial joint state (``Simulator.reset(seed=...)``).
         postures: Run only the first ``postures`` yoga postures.
         spec: Yoga table (default: the robot's ``[yoga]``).
+        contact_transition: Override the table's contact ramp [s]; 0 is the abrupt switch
+            (a contact leaves or joins the QP at once), for comparison.
         dt: Control period [s].
         keep_series: Keep the time series in ``result.series`` (for plots and replays).
         viewer: Optional viewer with ``display(q, t, com_ref=..., contact_forces=...)``.
@@ -146,6 +150,9 @@ def run_yoga(
         robot = load_robot(robot, geometry=viewer is not None)
     declared = robot_spec(robot.name)
     spec = declared.yoga if spec is None else spec
+    if spec is not None and contact_transition is not None:
+        ramp = require_positive("contact_transition", contact_transition, allow_zero=True)
+        spec = replace(spec, contact_transition=ramp)
     contacts = robot.contact_set("two-feet")
     controller = momentum_balance(robot, contacts, law="default")
     simulator = Simulator(
@@ -188,7 +195,9 @@ def run_yoga(
         wall = math.nan
     end = simulator.time
     behavior.machine.stop(end)
-    return meter.result(robot.name, sim, side, end, diverged_at, wall)
+    result = meter.result(robot.name, sim, side, end, diverged_at, wall)
+    result.contact_transition_s = behavior.spec.contact_transition
+    return result
 
 
 class _YogaMeter:
@@ -308,6 +317,7 @@ class _YogaMeter:
             robot=robot,
             sim=sim,
             side=side,
+            contact_transition_s=math.nan,
             completed=self.behavior.machine.finished and not fell and diverged_at is None,
             fell=fell,
             fell_at_s=self.fell_at,
