@@ -208,6 +208,28 @@ def _print_summary(result: Any) -> None:
         print(f"{key:<{width}}  {value}")
 
 
+def _read_posture(path: str) -> dict[str, float]:
+    """A held posture file: a TOML or JSON table, joint name -> angle [deg]; returns [rad]."""
+    import tomllib
+
+    from .exceptions import ConfigError, ResourceNotFound
+
+    file = Path(path)
+    if not file.is_file():
+        raise ResourceNotFound(path, "the --posture file")
+    try:
+        text = file.read_text()
+        table = json.loads(text) if file.suffix == ".json" else tomllib.loads(text)
+    except (ValueError, OSError) as err:
+        raise ConfigError(f"cannot read the posture: {err}", path) from err
+    out: dict[str, float] = {}
+    for joint, angle in table.items():
+        if isinstance(angle, bool) or not isinstance(angle, int | float):
+            raise ConfigError(f"joint {joint!r}: angle must be a number [deg]", path, joint)
+        out[joint] = float(np.deg2rad(angle))
+    return out
+
+
 def _cmd_stability(args: argparse.Namespace) -> int:
     from .analysis.linearization import linearize, linearize_analytic
     from .controllers import momentum_balance
@@ -215,7 +237,15 @@ def _cmd_stability(args: argparse.Namespace) -> int:
     _check_outputs(args, "json")
     robot = _load(args)
     contacts = robot.contact_set(args.contacts)
-    controller = momentum_balance(robot, contacts, law=args.law, gains=args.gains)
+    q_held = None
+    if args.posture:
+        from .model.standing import held_posture_configuration
+
+        posture = _read_posture(args.posture)
+        q_held = held_posture_configuration(robot, contacts, posture)
+    controller = momentum_balance(
+        robot, contacts, law=args.law, gains=args.gains, q_desired=q_held
+    )
     lin = linearize_analytic(controller) if args.method == "analytic" else linearize(controller)
     ev = lin.eigenvalues
     print(
@@ -319,6 +349,12 @@ def build_parser() -> argparse.ArgumentParser:
     stab.add_argument("--gains", default=None, help="preset name or TOML file")
     stab.add_argument(
         "--method", choices=("finite-differences", "analytic"), default="finite-differences"
+    )
+    stab.add_argument(
+        "--posture",
+        default=None,
+        help="held posture to linearize at: TOML/JSON table joint = angle [deg] (the "
+        "nearest configuration standing on the stance is used)",
     )
     stab.add_argument("--json", default=None)
     stab.add_argument("--show", type=int, default=8, help="eigenvalues to print")

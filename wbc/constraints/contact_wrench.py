@@ -9,6 +9,7 @@ import numpy as np
 
 from ..exceptions import InvalidParameter
 from ..model.robot import ContactSurface
+from ..qp.problem import INFINITY
 from .records import Inequality
 
 
@@ -24,7 +25,9 @@ class ContactWrenchConstraint:
       cos θ_i f_x + sin θ_i f_y ≤ μ cos(π/facets) f_z, θ_i = 2π i/facets;
     * centre of pressure inside the sole shrunk by ``cop_margin``:
       x_min + m ≤ −τ_y/f_z ≤ x_max − m and y_min + m ≤ τ_x/f_z ≤ y_max − m;
-    * torsional friction |τ_z| ≤ μ_t f_z.
+    * torsional friction |τ_z| ≤ μ_t f_z;
+    * with ``max_normal_force`` set, a last row f_z ≤ f_max (the bound contact transitions
+      ramp: the friction and CoP rows scale with f_z, so f_max = 0 forces the wrench to 0).
 
     Attributes:
         contact: The contact surface.
@@ -33,12 +36,14 @@ class ContactWrenchConstraint:
         facets: Number of pyramid faces (≥ 4).
         min_normal_force: f_min [N].
         cop_margin: Margin m inside the sole rectangle [m].
+        max_normal_force: f_max [N] of the optional last row, or None for no such row.
     """
 
     contact: ContactSurface
     facets: int = 4
     min_normal_force: float = 10.0
     cop_margin: float = 0.005
+    max_normal_force: float | None = None
     G_local: np.ndarray = field(init=False, repr=False, compare=False)
     upper: np.ndarray = field(init=False, repr=False, compare=False)
 
@@ -47,6 +52,9 @@ class ContactWrenchConstraint:
             raise InvalidParameter("facets", self.facets, "must be an integer >= 4")
         if not (math.isfinite(self.min_normal_force) and self.min_normal_force >= 0):
             raise InvalidParameter("min_normal_force", self.min_normal_force, "must be >= 0 [N]")
+        f_max = self.max_normal_force
+        if f_max is not None and not (f_max >= 0 and not math.isnan(f_max)):
+            raise InvalidParameter("max_normal_force", f_max, "must be >= 0 [N] (inf: none)")
         (x0, x1), (y0, y1) = self.contact.x_range, self.contact.y_range
         m = self.cop_margin
         if not (math.isfinite(m) and m >= 0 and x0 + m < x1 - m and y0 + m < y1 - m):
@@ -62,7 +70,7 @@ class ContactWrenchConstraint:
     @property
     def n_rows(self) -> int:
         """Number of inequality rows."""
-        return 1 + self.facets + 4 + 2
+        return 1 + self.facets + 4 + 2 + (self.max_normal_force is not None)
 
     def local(self) -> Inequality:
         """The constraint in the contact frame: G (n_rows, 6) w_local ≤ h (n_rows,)."""
@@ -85,6 +93,9 @@ class ContactWrenchConstraint:
             [0, 0, -mut, 0, 0, -1],
         ]
         h += [0.0] * 6
+        if self.max_normal_force is not None:
+            rows.append([0, 0, 1, 0, 0, 0])
+            h.append(min(self.max_normal_force, INFINITY))
         return Inequality(np.array(rows, dtype=float), np.array(h), name=f"{c.name} wrench")
 
     def world_matrix(self, rotation: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:

@@ -55,10 +55,12 @@ from ..model.robot import Robot
 from ..qp.contact_wrench_qp import FAILED, OK, ContactWrenchQP
 from ..qp.problem import INFINITY, Problem, Solution
 from ..references.com_trajectories import ComReference, Constant
+from ..tasks.frame_task import FrameTask
 from ..tasks.momentum_task import MomentumTask
 from ..tasks.posture_reference import GN_CONVERGED, GN_DAMPING, ComConsistentPosture
 from ..tasks.posture_task import PostureTask
 from .gains import BalanceGains, MomentumGains, resolve_gains
+from .runtime_stack import RuntimeStack
 
 LAWS = ("default", "classical", "lemma2")
 PINV_DAMPING = 1e-10
@@ -88,6 +90,7 @@ class ControllerStatus:
         com_error: x_com − x_com^d, world frame, shape (3,) [m].
         joint_error: q_a − q_a^d, shape (na,) [rad].
         momentum_error: H̃ = H − H_d, shape (6,).
+        active_contacts: The contacts in the QP at this tick (ramping ones included).
     """
 
     qp_status: str = OK
@@ -102,6 +105,33 @@ class ControllerStatus:
     com_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
     joint_error: np.ndarray = field(default_factory=lambda: np.zeros(0))
     momentum_error: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    active_contacts: tuple[str, ...] = ()
+
+
+class TorqueMapBuffers:
+    """Work arrays of the affine torque map for one contact set (6 n_c wrench rows).
+
+    Args:
+        na: Actuated joints.
+        nc6: 6 n_c.
+        nv: Velocity size.
+        n_consistency: Rows of the passive-joint consistency E f = e (0 without elastic joints).
+    """
+
+    def __init__(self, na: int, nc6: int, nv: int, n_consistency: int = 0) -> None:
+        self.nc6 = nc6
+        self.n_consistency = n_consistency
+        self.jm = np.zeros((nc6, nv))
+        self.jmjh = np.zeros((nc6, nc6 + 1))
+        self.jt_h = np.zeros((nv, nc6 + 1))
+        self.lw = np.zeros((nc6, na))
+        self.gram = np.zeros((nc6, nc6))
+        self.gram_diag = np.arange(nc6) * (nc6 + 1)
+        self.null = np.zeros((na, na))
+        self.lam_rhs = np.zeros((nc6, nc6 + 1))
+        self.post = np.zeros((na, nc6 + 1))
+        self.post_out = np.zeros((na, nc6 + 1))
+        self.phi_t0 = np.zeros((na, nc6 + 1))
 
 
 class MomentumBalanceController:
@@ -217,6 +247,7 @@ class MomentumBalanceController:
             for s in surfaces
         ]
         self.welded = welded
+        self.wrench_constraints = wrench_constraints
         self.qp = ContactWrenchQP(
             [] if welded else wrench_constraints,
             robot.na,
@@ -252,22 +283,17 @@ class MomentumBalanceController:
         self._act_v = robot.actuated_v
         self._all_actuated = bool(np.array_equal(self._act_j, np.arange(nv - nb)))
         self._act_cols = slice(nb, nv) if self._all_actuated else self._act
-        self._jm = np.zeros((nc6, nv))
-        self._jmjh = np.zeros((nc6, nc6 + 1))
-        self._jt_h = np.zeros((nv, nc6 + 1))
+        self._buffers = TorqueMapBuffers(na, nc6, nv, self.qp.n_consistency)
         self._ref_rates = np.zeros((nv, 2))
-        self._lw = np.zeros((nc6, na))
-        self._gram = np.zeros((nc6, nc6))
-        self._gram_diag = np.arange(nc6) * (nc6 + 1)
-        self._null = np.zeros((na, na))
         self._eye_a = np.eye(na)
-        self._lam_rhs = np.zeros((nc6, nc6 + 1))
-        self._post = np.zeros((na, nc6 + 1))
-        self._post_out = np.zeros((na, nc6 + 1))
-        self._phi_t0 = np.zeros((na, nc6 + 1))
         self.status = ControllerStatus(
-            wrenches=np.zeros(6 * len(contacts)), joint_error=np.zeros(robot.na)
+            wrenches=np.zeros(6 * len(contacts)),
+            joint_error=np.zeros(robot.na),
+            active_contacts=contacts,
         )
+        self._t_last: float | None = None
+        # tasks, posture changes and contact transitions (wbc.controllers.runtime_stack)
+        self._runtime: RuntimeStack | None = None
         self._kernel_args = (backend, ki, posture_kd, wrench_constraints)
         self._kernel = self._make_kernel(*self._kernel_args)
         self.backend = "python" if self._kernel is None else "kernel"
@@ -399,6 +425,9 @@ class MomentumBalanceController:
                 quaternion that is not unit (see :meth:`Robot.check_state`).
         """
         t = require_number("t", t)
+        self._t_last = t
+        if self._runtime is not None:
+            return self._runtime.compute(t, q, v)
         if self._kernel is not None:
             return self._compute_kernel(t, q, v)
         start = time.perf_counter()
@@ -406,6 +435,17 @@ class MomentumBalanceController:
         state = self.state
         state.update(q, v)
         t_dynamics = time.perf_counter()
+        x_d, hdot_star = self._momentum_rate_desired(state, t)
+        phi, t0, consistency = self._torque_map(state, q, v, self._buffers)
+        t_assembly = time.perf_counter()
+        return self._finish_tick(
+            phi, t0, consistency, state, hdot_star, x_d, q, (start, t_dynamics, t_assembly)
+        )
+
+    def _momentum_rate_desired(
+        self, state: CentroidalState, t: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(x_com^d, Ḣ*) at t; moves the ``default`` law's postural reference to t."""
         x_d, dx_d, ddx_d = self.com_reference.sample(t)
         ref = self._posture_reference
         if ref is not None:
@@ -424,66 +464,21 @@ class MomentumBalanceController:
             )
         else:
             hdot_star = self.momentum_task.compute(state, x_d, dx_d, ddx_d)
+        return x_d, hdot_star
 
-        act_j = self._act_j
-        nc6 = self._nc6
-        # J M⁻¹ (one sparse Cholesky of M, in Pinocchio), then J M⁻¹ [Jᵀ, h]
-        jm = np.matmul(state.J, state.mass_matrix_inverse(), out=self._jm)
-        jt_h = self._jt_h
-        jt_h[:, :nc6] = state.J.T
-        jt_h[:, nc6] = state.h
-        jmjh = np.matmul(jm, jt_h, out=self._jmjh)  # [J M⁻¹ Jᵀ, J M⁻¹ h]
-        lam = jm[:, self._act_cols]  # Λ = J M⁻¹ B, (6 n_c, na)
-        m_bar_j, h_bar_j, j_bar_j = state.block_diagonal()
-        if self._all_actuated:
-            m_bar, h_bar, j_bar = m_bar_j, h_bar_j, j_bar_j
-        else:
-            m_bar = m_bar_j[self._act_grid]
-            h_bar, j_bar = h_bar_j[act_j], j_bar_j[:, act_j]
-        consistency = None
-        weighted = self.law == "default"
-        if self.qp.n_consistency:
-            # Passive joints: Λ loses rank. Truncated (weighted) pseudo-inverse, and the QP keeps
-            # to the wrenches the actuators can produce: U_⊥ᵀ (J M⁻¹ (h − Jᵀ f) − J̇ν) = 0.
-            chol = np.linalg.cholesky(m_bar) if weighted else np.eye(self.robot.na)
-            u, sv, vt = np.linalg.svd(lam @ chol, full_matrices=True)
-            rank = nc6 - self.qp.n_consistency
-            lam_pinv = chol @ (vt[:rank].T / sv[:rank]) @ u[:, :rank].T
-            u_perp = u[:, rank:].T
-            consistency = (
-                -u_perp @ jmjh[:, :nc6],
-                -u_perp @ (jmjh[:, nc6] - state.Jdot_v),
-            )
-        else:
-            # weighted (default): the dynamically consistent inverse, weighted by M̄_a, spends
-            # no torque where the joints are light (arms), which the plain inverse would use
-            # as reaction wheels. Λ⁺ = W Λᵀ (Λ W Λᵀ + λ² I)⁻¹, W = M̄_a or I, (na, 6 n_c).
-            lw = np.matmul(lam, m_bar, out=self._lw) if weighted else lam
-            gram = np.matmul(lw, lam.T, out=self._gram)
-            gram.flat[self._gram_diag] += PINV_DAMPING
-            lam_pinv = solve_spd(gram, lw).T
-        null = np.matmul(lam_pinv, lam, out=self._null)
-        np.subtract(self._eye_a, null, out=null)  # N_Λ = I − Λ⁺ Λ
-        qa_d, dqa_d = self._qa_d, self._dqa_d
-        c0, psi = self.posture_task.compute(
-            q[self._act_q] - qa_d,
-            v[self._act_v] - dqa_d,
-            h_bar,
-            j_bar,
-            m_bar,
-            null,
-            self._ddqa_d,
-        )
-        # [Φ, t₀] = Λ⁺ [−J M⁻¹ Jᵀ, J M⁻¹ h − J̇ν] + N_Λ [Ψ, c]
-        lam_rhs, post = self._lam_rhs, self._post
-        np.negative(jmjh[:, :nc6], out=lam_rhs[:, :nc6])
-        np.subtract(jmjh[:, nc6], state.Jdot_v, out=lam_rhs[:, nc6])
-        post[:, :nc6] = psi
-        post[:, nc6] = c0
-        phi_t0 = np.matmul(lam_pinv, lam_rhs, out=self._phi_t0)
-        phi_t0 += np.matmul(null, post, out=self._post_out)
-        phi, t0 = phi_t0[:, :nc6], phi_t0[:, nc6]
-        t_assembly = time.perf_counter()
+    def _finish_tick(
+        self,
+        phi: np.ndarray,
+        t0: np.ndarray,
+        consistency: tuple[np.ndarray, np.ndarray] | None,
+        state: CentroidalState,
+        hdot_star: np.ndarray,
+        x_d: np.ndarray,
+        q: np.ndarray,
+        times: tuple[float, float, float],
+    ) -> np.ndarray:
+        """Solve the QP for f, τ = Φ f + t₀, and the status (FAILED: the last safe τ)."""
+        start, t_dynamics, t_assembly = times
         try:
             result = self.qp.solve(
                 phi,
@@ -497,7 +492,9 @@ class MomentumBalanceController:
             result = None
         previous = self.status
         status = ControllerStatus(
-            wrenches=previous.wrenches, momentum_rate_achieved=previous.momentum_rate_achieved
+            wrenches=previous.wrenches,
+            momentum_rate_achieved=previous.momentum_rate_achieved,
+            active_contacts=self.contacts,
         )
         solutions = self.qp.last_solutions
         status.qp_status = FAILED if result is None else result.status
@@ -506,7 +503,7 @@ class MomentumBalanceController:
         status.momentum_rate_desired = hdot_star.copy()
         status.com = state.com.copy()
         status.com_error = state.com - x_d
-        status.joint_error = q[self.robot.actuated_q] - qa_d
+        status.joint_error = q[self.robot.actuated_q] - self._qa_d
         status.momentum_error = self.momentum_task.error.copy()
         t_qp = time.perf_counter()
         tau = self._last_tau if result is None else phi @ result.f + t0
@@ -527,6 +524,74 @@ class MomentumBalanceController:
         )
         self.status = status
         return tau
+
+    def _torque_map(
+        self, state: CentroidalState, q: np.ndarray, v: np.ndarray, buf: TorqueMapBuffers
+    ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray] | None]:
+        """(Φ, t₀, consistency) of τ(f) = Φ f + t₀ on the contacts of ``state``.
+
+        Uses the postural reference of this tick (``_qa_d``, ``_dqa_d``, ``_ddqa_d``).
+        Φ has shape (na, 6 n_c), t₀ (na,); consistency is None or (E, e) for the QP.
+        """
+        act_j = self._act_j
+        nc6 = buf.nc6
+        # J M⁻¹ (one sparse Cholesky of M, in Pinocchio), then J M⁻¹ [Jᵀ, h]
+        jm = np.matmul(state.J, state.mass_matrix_inverse(), out=buf.jm)
+        jt_h = buf.jt_h
+        jt_h[:, :nc6] = state.J.T
+        jt_h[:, nc6] = state.h
+        jmjh = np.matmul(jm, jt_h, out=buf.jmjh)  # [J M⁻¹ Jᵀ, J M⁻¹ h]
+        lam = jm[:, self._act_cols]  # Λ = J M⁻¹ B, (6 n_c, na)
+        m_bar_j, h_bar_j, j_bar_j = state.block_diagonal()
+        if self._all_actuated:
+            m_bar, h_bar, j_bar = m_bar_j, h_bar_j, j_bar_j
+        else:
+            m_bar = m_bar_j[self._act_grid]
+            h_bar, j_bar = h_bar_j[act_j], j_bar_j[:, act_j]
+        consistency = None
+        weighted = self.law == "default"
+        if buf.n_consistency:
+            # Passive joints: Λ loses rank. Truncated (weighted) pseudo-inverse, and the QP keeps
+            # to the wrenches the actuators can produce: U_⊥ᵀ (J M⁻¹ (h − Jᵀ f) − J̇ν) = 0.
+            chol = np.linalg.cholesky(m_bar) if weighted else np.eye(self.robot.na)
+            u, sv, vt = np.linalg.svd(lam @ chol, full_matrices=True)
+            rank = nc6 - buf.n_consistency
+            lam_pinv = chol @ (vt[:rank].T / sv[:rank]) @ u[:, :rank].T
+            u_perp = u[:, rank:].T
+            consistency = (
+                -u_perp @ jmjh[:, :nc6],
+                -u_perp @ (jmjh[:, nc6] - state.Jdot_v),
+            )
+        else:
+            # weighted (default): the dynamically consistent inverse, weighted by M̄_a, spends
+            # no torque where the joints are light (arms), which the plain inverse would use
+            # as reaction wheels. Λ⁺ = W Λᵀ (Λ W Λᵀ + λ² I)⁻¹, W = M̄_a or I, (na, 6 n_c).
+            lw = np.matmul(lam, m_bar, out=buf.lw) if weighted else lam
+            gram = np.matmul(lw, lam.T, out=buf.gram)
+            gram.flat[buf.gram_diag] += PINV_DAMPING
+            lam_pinv = solve_spd(gram, lw).T
+        null = np.matmul(lam_pinv, lam, out=buf.null)
+        np.subtract(self._eye_a, null, out=null)  # N_Λ = I − Λ⁺ Λ
+        qa_d, dqa_d = self._qa_d, self._dqa_d
+        c0, psi = self.posture_task.compute(
+            q[self._act_q] - qa_d,
+            v[self._act_v] - dqa_d,
+            h_bar,
+            j_bar,
+            m_bar,
+            null,
+            self._ddqa_d,
+        )
+        # [Φ, t₀] = Λ⁺ [−J M⁻¹ Jᵀ, J M⁻¹ h − J̇ν] + N_Λ [Ψ, c]
+        lam_rhs, post = buf.lam_rhs, buf.post
+        np.negative(jmjh[:, :nc6], out=lam_rhs[:, :nc6])
+        np.subtract(jmjh[:, nc6], state.Jdot_v, out=lam_rhs[:, nc6])
+        post[:, :nc6] = psi
+        post[:, nc6] = c0
+        phi_t0 = np.matmul(lam_pinv, lam_rhs, out=buf.phi_t0)
+        phi_t0 += np.matmul(null, post, out=buf.post_out)
+        phi, t0 = phi_t0[:, :nc6], phi_t0[:, nc6]
+        return phi, t0, consistency
 
     def _compute_kernel(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """:meth:`compute` by the compiled tick (same results; see :mod:`wbc.kernels`)."""
@@ -559,6 +624,7 @@ class MomentumBalanceController:
             com_error=snap[kv["com_error"]],
             joint_error=snap[kv["joint_error"]],
             momentum_error=snap[kv["h_error"]],
+            active_contacts=self.contacts,
         )
         if code == self._codes.OK:
             tau = snap[kv["tau"]]
@@ -605,6 +671,111 @@ class MomentumBalanceController:
                 self._last_tau = tau
                 return tau.copy()
         return self._last_tau.copy()
+
+    # ------------------------------------------------- run-time tasks and contacts
+    def _stack(self, what: str | None = None) -> RuntimeStack:
+        """The run-time stack, made at the first change (the tick becomes Python's)."""
+        if what is not None and self._posture_reference is None:
+            raise ConfigError(
+                f"{what} shapes the default law's postural reference; this controller's law "
+                f"is {self.law!r}"
+            )
+        if self._runtime is None:
+            self._runtime = RuntimeStack(self)
+        return self._runtime
+
+    def add_task(self, task: FrameTask, weight: float = 1.0, priority: int = 1) -> None:
+        """Add a frame task to the reference's kinematic stack, while running.
+
+        Its reference starts where q^d has the frame, at rest, and then follows the task's
+        target through the task's PD filter (:mod:`wbc.tasks.frame_task`).
+
+        Args:
+            task: The task; its target must be set.
+            weight: Row scale within its priority level (> 0).
+            priority: Level (0: with the feet and the CoM; larger: in their null space).
+
+        Raises:
+            ConfigError: The target was never set, or the law is not ``default``.
+            InvalidParameter: A task of that name exists, or a bad weight or priority.
+        """
+        self._stack("a frame task").add_task(task, weight, priority)
+
+    def remove_task(self, name: str) -> None:
+        """Remove the task ``name`` (a released foot is then held where q^d has it).
+
+        Raises:
+            ChoiceError: No task of that name.
+        """
+        self._stack("a frame task").remove_task(name)
+
+    @property
+    def tasks(self) -> dict[str, FrameTask]:
+        """The frame tasks added at run time, name -> task (a new dict)."""
+        return {} if self._runtime is None else dict(self._runtime.tasks)
+
+    def set_posture(
+        self,
+        q_joints: dict[str, float] | np.ndarray,
+        duration: float = 0.0,
+        t: float | None = None,
+    ) -> None:
+        """Move the nominal posture of the ``default`` law's reference, by minimum jerk.
+
+        Args:
+            q_joints: Joint name -> angle [rad] (other joints unchanged), or the actuated
+                joints' angles in model order, shape (na,).
+            duration: Duration of the minimum-jerk motion [s] (0: at once, a step).
+            t: Start [s] (None: the last tick's time).
+
+        Raises:
+            JointNotFound: Unknown joint.
+            InvalidParameter: Wrong size, non-finite, outside the joint limits, or duration < 0.
+            ConfigError: The law is not ``default``.
+        """
+        self._stack("set_posture").set_posture(q_joints, duration, t)
+
+    def remove_contact(
+        self, name: str, transition_time: float = 0.5, t: float | None = None
+    ) -> None:
+        """Let contact ``name`` leave over ``transition_time`` [s] from t (torques continuous).
+
+        First half: its normal-force bounds ramp to zero (CoP and friction rows kept); second
+        half: the torque map blends to the one without it; then it leaves the QP. 0: the
+        abrupt switch. See :mod:`wbc.controllers.runtime_stack`.
+
+        Raises:
+            ContactNotFound: Not a declared contact.
+            InvalidParameter: Not active, the last contact, another transition running, or
+                transition_time < 0.
+            ConfigError: Welded (bilateral) contacts.
+        """
+        self._stack().remove_contact(name, transition_time, t)
+
+    def add_contact(self, name: str, transition_time: float = 0.5, t: float | None = None) -> None:
+        """Bring contact ``name`` in over ``transition_time`` [s] from t (the reverse ramp).
+
+        The contact's placement is taken where the postural reference q^d has it at t.
+
+        Raises:
+            ContactNotFound: Not a declared contact.
+            InvalidParameter: Already active, another transition running, or
+                transition_time < 0.
+            ConfigError: Welded (bilateral) contacts.
+        """
+        self._stack().add_contact(name, transition_time, t)
+
+    @property
+    def active_contacts(self) -> tuple[str, ...]:
+        """The contacts in the QP (ramping ones included)."""
+        return self.contacts
+
+    @property
+    def contact_transitions(self) -> dict[str, tuple[str, float, float]]:
+        """Scheduled or running transitions: name -> (``"add"|"remove"``, t_start, t_end)."""
+        if self._runtime is None:
+            return {}
+        return {n: (tr.kind, tr.t_start, tr.t_end) for n, tr in self._runtime.transitions.items()}
 
     def __repr__(self) -> str:
         return (

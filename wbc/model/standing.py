@@ -10,14 +10,14 @@ the configuration manifold (SVD pseudo-inverse, steps at most 0.2 long).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ConvergenceError
 from .inverse_kinematics import GaussNewtonIK
-from .robot import ContactSurface
+from .robot import ContactSurface, Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _UP = np.array([0.0, 0.0, 1.0])
@@ -184,4 +184,46 @@ def preload_elastic_joints(
             return q
     raise ConvergenceError(
         "elastic joints do not settle under the standing load", change, iterations
+    )
+
+
+def held_posture_configuration(
+    robot: Robot, contacts: Sequence[str], posture: Mapping[str, float]
+) -> np.ndarray:
+    """A configuration that holds ``posture`` [rad] on ``contacts``, standing.
+
+    The stance soles flat at z = 0 and the CoM over their centres: the nearest such
+    configuration to the robot's standing configuration on these contacts with the named
+    joints set to ``posture``.
+
+    For a one-foot stance only the stance sole is held (the swing leg keeps the posture, as
+    the yoga postures). Used to linearize the closed loop at a user's held posture.
+
+    Args:
+        robot: A floating-base robot.
+        contacts: The stance contacts.
+        posture: Joint name -> angle [rad].
+
+    Returns:
+        The configuration, shape (nq,).
+
+    Raises:
+        JointNotFound: Unknown joint.
+        ConfigError: An elastic or multi-coordinate joint, or a non-finite angle.
+        ConvergenceError: No standing configuration near that posture.
+    """
+    from .loading import _with_posture
+
+    elastic = {e.name for e in robot.elastic_joints}
+    q_ref = _with_posture(
+        robot.model, robot.standing_configuration(contacts), posture, elastic, "held"
+    )
+    feet = robot.contact_list(contacts)
+    return compute_standing_configuration(
+        robot.model,
+        q_ref,
+        feet,
+        [0.0] * len(feet),
+        list(range(len(feet))),
+        [int(i) for i in robot.elastic_v],
     )

@@ -135,11 +135,37 @@ class ContactWrenchQP:
         caps = {"max_iter": max_iter, "max_iter_in": max_iter_in, "time_limit": time_limit}
         self.hard = ProxQPSolver(self.n, 6 + n_consistency, n_in, **caps)  # type: ignore[arg-type]
         self.soft = ProxQPSolver(self.n, n_consistency, n_in, **caps)  # type: ignore[arg-type]
+        #: Extra cost w_i f_i² per wrench component, shape (6 n_c,), or None (the default):
+        #: contact transitions use it to unload a leaving contact's tangential forces too.
+        self.wrench_weights: np.ndarray | None = None
         #: The last hard problem: it holds this QP's working buffers, which the next
         #: :meth:`problem` call overwrites (``Problem.copy`` to keep one).
         self.last_problem: Problem | None = None
         #: The solver answers of the last :meth:`solve` (hard, then soft if it ran).
         self.last_solutions: tuple[Solution, ...] = ()
+
+    def set_normal_force_bounds(self, k: int, f_min: float, f_max: float | None = None) -> None:
+        """Set contact k's bounds f_min ≤ f_z ≤ f_max [N] (contact frame) for the next solves.
+
+        Args:
+            k: Index of the contact.
+            f_min: Lower bound, the unilaterality row.
+            f_max: Upper bound (needs a constraint built with ``max_normal_force``); None:
+                leave it.
+
+        Raises:
+            InvalidParameter: No such contact, bounds not ordered, or no f_max row.
+        """
+        if not self.constraints or not 0 <= k < len(self.constraints):
+            raise InvalidParameter("k", k, "no such constrained contact in this QP")
+        c, row = self.constraints[k], int(self._offsets[k])
+        if f_max is not None and c.max_normal_force is None:
+            raise InvalidParameter("f_max", f_max, "this contact has no f_max row")
+        if not (0.0 <= f_min <= (INFINITY if f_max is None else f_max)):
+            raise InvalidParameter("f_min", f_min, f"must satisfy 0 <= f_min <= f_max={f_max}")
+        self._u[row] = -f_min
+        if f_max is not None:
+            self._u[row + c.n_rows - 1] = min(f_max, INFINITY)
 
     def problem(
         self,
@@ -164,6 +190,8 @@ class ContactWrenchQP:
         np.matmul(phi.T, phi, out=self._H)
         self._H *= 2.0
         self._H.flat[self._H_diag] += 2.0 * eps
+        if self.wrench_weights is not None:
+            self._H.flat[self._H_diag] += 2.0 * self.wrench_weights
         np.matmul(phi.T, t0, out=self._g)
         self._g *= 2.0
         if self._batched:

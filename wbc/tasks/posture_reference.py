@@ -8,7 +8,12 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InvalidParameter
-from ..model.inverse_kinematics import ComPositionTask, FramePlacementTask, GaussNewtonIK
+from ..model.inverse_kinematics import (
+    ComPositionTask,
+    FramePlacementTask,
+    GaussNewtonIK,
+    KinematicTask,
+)
 from ..model.robot import Robot
 
 GN_DAMPING = 1e-12
@@ -72,6 +77,45 @@ class ComConsistentPosture:
         self._target: np.ndarray | None = None
         self._residual = np.inf
         self._calls = 0
+        self.tasks: list[KinematicTask] = []
+        self._data = robot.model.createData()
+
+    def configure(
+        self, feet: Sequence[tuple[int, pin.SE3]], tasks: Sequence[KinematicTask] = ()
+    ) -> None:
+        """Change the stack: the feet held fixed (priority 0, with the CoM) and other tasks.
+
+        The reference q^d is kept: the next :meth:`update` steps from it, so a stack whose
+        tasks are met at q^d (a task started where q^d has its frame, a foot held where q^d
+        has it) leaves q^d continuous.
+
+        Args:
+            feet: (frame id, world placement) of every foot held fixed.
+            tasks: Further kinematic tasks (e.g. :class:`wbc.tasks.FrameTask`); those with an
+                ``advance(dt)`` method have their reference filter stepped by :meth:`update`.
+        """
+        self.feet = [placement.copy() for _, placement in feet]
+        self.tasks = list(tasks)
+        rows: list[KinematicTask] = [FramePlacementTask(fid, p) for fid, p in feet]
+        self.solver = GaussNewtonIK(
+            self.model,
+            [*rows, self._com_task, *self.tasks],
+            self.solver.q_posture,
+            self.robot.elastic_v,
+            damping=GN_DAMPING,
+        )
+        self._residual = np.inf
+
+    def set_nominal(self, q_nominal: np.ndarray) -> None:
+        """Move the nominal posture pulled toward in the null space, shape (nq,)."""
+        self.q_nominal = np.array(q_nominal, dtype=float)
+        self.solver.q_posture = self.q_nominal
+        self._residual = np.inf
+
+    def placement(self, frame_id: int) -> pin.SE3:
+        """World placement of a frame in the current reference q^d (a copy)."""
+        pin.framesForwardKinematics(self.model, self._data, self.q)
+        return self._data.oMf[frame_id].copy()
 
     def update(self, t: float, com: np.ndarray) -> np.ndarray:
         """Move the reference to CoM target ``com`` at time t and return q^d, shape (nq,).
@@ -92,6 +136,13 @@ class ComConsistentPosture:
             and bool((target == self._target).all())
         )
         self._com_task.set_target(target)
+        if self.tasks:
+            dt = 0.0 if self._t is None else max(t - self._t, 0.0)
+            for task in self.tasks:
+                advance = getattr(task, "advance", None)
+                if advance is not None:
+                    advance(dt)
+            converged = False
         for _ in range(0 if converged and self._residual < GN_CONVERGED else self.iterations):
             # Pull toward the nominal posture in the null space of the tasks, so that q^d is a
             # function of the CoM target (no drift of the reference over repeated motions).

@@ -1,0 +1,453 @@
+"""Tasks, postures and contacts changed while the momentum-balance controller runs.
+
+The frame tasks and the nominal posture shape the *reference* of the stable law: the
+``default`` law's configuration trajectory q^d(t) (with ν^d, ν̇^d), solved every tick by the
+kinematic stack of :class:`wbc.tasks.posture_reference.ComConsistentPosture` (feet held and
+CoM at priority 0, then the user's :class:`wbc.tasks.FrameTask` rows, the nominal posture
+pulled in the null space). The dynamic layer (momentum task, contact-wrench QP, torque map,
+posture in the null space of Λ) is the controller's own, unchanged.
+
+A contact transition of duration T takes two halves, so that τ stays continuous:
+
+* ``remove``: (1) the contact's normal-force bounds ramp linearly to zero, f_min from the
+  QP's minimum (10 N) and f_max from the f_z it carried when the ramp started (its CoP and
+  friction rows are kept: they scale with f_z, so f_max = 0 makes the whole wrench zero);
+  (2) with its wrench held at zero, the torque map blends from the map with the contact
+  (Λ, N_Λ, J̄ of both feet) to the map without it, τ = (1 − s) τ_with(f) + s τ_without(f),
+  and so does the angular-momentum integral's map J_G^ω; at s = 1 the contact leaves the
+  QP and the reference holds the foot where q^d has it (a hold task on the axes no user
+  task controls).
+* ``add``: the same backwards: (1) the contact joins the QP with its wrench held at zero and
+  the maps blend from "without" to "with"; the reference fixes the foot where q^d has it;
+  (2) f_max ramps from 0 to m g and f_min from 0 to the QP's minimum.
+
+Both maps keep the stance feet at zero acceleration for a given f, so any blend does too,
+and with the contact's wrench at zero the two maps describe the same closed loop. A
+transition time of 0 is the abrupt switch (the contact enters or leaves the QP at once).
+
+The compiled tick has a fixed stance and stack: at the first run-time change the controller
+moves to this Python tick for good (its ``backend`` becomes ``"python"``), continuing from
+the compiled tick's postural reference.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import (
+    ChoiceError,
+    ConfigError,
+    InvalidParameter,
+    require_integer,
+    require_number,
+    require_positive,
+)
+from ..model.centroidal import CentroidalState
+from ..qp.contact_wrench_qp import ContactWrenchQP
+from ..qp.problem import INFINITY
+from ..references.com_trajectories import MinimumJerk
+from ..tasks.feet_fixed import feet_fixed_momentum_map
+from ..tasks.frame_task import FrameTask
+
+if TYPE_CHECKING:
+    from .momentum_balance_controller import MomentumBalanceController, TorqueMapBuffers
+
+TRANSITION_KINDS = ("add", "remove")
+UNLOAD_WEIGHT = 1.0
+"""Weight w [(N·m)²/N²] of a ramping contact's wrench in the QP cost, times its unloaded
+fraction: the tangential forces and moments of a leaving contact go to zero with f_z
+instead of riding the friction pyramid's edge (where the foot slips)."""
+
+
+@dataclass
+class ContactTransition:
+    """A scheduled contact change.
+
+    Attributes:
+        name: The contact.
+        kind: ``"add"`` or ``"remove"``.
+        t_start: Start [s].
+        t_end: End [s] (t_start + transition time).
+        f_start: f_z [N] of a leaving contact when its ramp started (None before).
+    """
+
+    name: str
+    kind: str
+    t_start: float
+    t_end: float
+    f_start: float | None = None
+
+
+class _ContactSet:
+    """The per-stance pieces of the tick: state, QP, torque-map buffers, J_G^ω."""
+
+    def __init__(self, ctrl: MomentumBalanceController, contacts: tuple[str, ...], caps: bool):
+        from .momentum_balance_controller import TorqueMapBuffers
+
+        robot = ctrl.robot
+        self.contacts = contacts
+        self.state = CentroidalState(robot, contacts)
+        template = ctrl.wrench_constraints[0]
+        constraints = [
+            dataclasses.replace(template, contact=s, max_normal_force=INFINITY if caps else None)
+            for s in robot.contact_list(contacts)
+        ]
+        old = ctrl.qp
+        self.qp = ContactWrenchQP(
+            [] if ctrl.welded else constraints,
+            robot.na,
+            n_contacts=len(contacts),
+            torque_limits=old.torque_limits,
+            regularization=old.regularization,
+            soft_weight=old.soft_weight,
+            max_iter=old.hard.max_iter,
+            max_iter_in=old.hard.max_iter_in,
+            time_limit=old.hard.time_limit,
+        )
+        self.buffers: TorqueMapBuffers = TorqueMapBuffers(robot.na, 6 * len(contacts), robot.nv)
+        self.angular_map = feet_fixed_momentum_map(robot, ctrl.q_desired, contacts)[3:]
+
+    @classmethod
+    def own(cls, ctrl: MomentumBalanceController) -> _ContactSet:
+        """The controller's construction-time pieces (no f_max rows)."""
+        self = cls.__new__(cls)
+        self.contacts = ctrl.contacts
+        self.state, self.qp, self.buffers = ctrl.state, ctrl.qp, ctrl._buffers
+        self.angular_map = ctrl.momentum_task.angular_map
+        return self
+
+
+class RuntimeStack:
+    """Run-time tasks, posture and contacts of one controller (see the module docstring).
+
+    Made by the controller at its first run-time change; the controller's public methods
+    (``add_task``, ``remove_task``, ``set_posture``, ``add_contact``, ``remove_contact``)
+    delegate here and :meth:`compute` becomes its tick.
+    """
+
+    def __init__(self, ctrl: MomentumBalanceController) -> None:
+        if ctrl.robot.elastic_joints:
+            raise ConfigError(
+                "run-time tasks and contacts are not implemented for robots with elastic "
+                "joints (the passive-joint consistency rows change with the stance)",
+                ctrl.robot.name,
+            )
+        self.ctrl = ctrl
+        self.robot = ctrl.robot
+        self.tasks: dict[str, FrameTask] = {}
+        self.transitions: dict[str, ContactTransition] = {}
+        self._sets: dict[tuple[tuple[str, ...], bool], _ContactSet] = {
+            (ctrl.contacts, False): _ContactSet.own(ctrl)
+        }
+        ref = ctrl._posture_reference
+        self._feet: dict[str, pin.SE3] = {}
+        if ref is not None:
+            for c, placement in zip(ctrl.contacts, ref.feet, strict=True):
+                self._feet[c] = placement.copy()
+        self._released: list[str] = []  # contacts removed at run time (held in q^d)
+        self._posture: tuple[np.ndarray, np.ndarray, float, float] | None = None
+        self._f_min = float(ctrl.wrench_constraints[0].min_normal_force)
+        self._unload: dict[str, float] = {}
+        self._switch_from_kernel()
+
+    # -------------------------------------------------------------- set-up
+    def _switch_from_kernel(self) -> None:
+        """Leave the compiled tick, continuing from its postural reference."""
+        ctrl = self.ctrl
+        kernel = ctrl._kernel
+        if kernel is None:
+            return
+        ref = ctrl._posture_reference
+        if ctrl._kernel_ticks and ref is not None:
+            state = kernel.posture_reference()
+            if state is not None:
+                q_d, v_d, a_d = (np.array(x, dtype=float) for x in state)
+                ref.q = q_d
+                ref.velocity[:] = v_d
+                ref.acceleration[:] = a_d
+                ref._t = ctrl._t_last
+                ref._calls = max(ref._calls, 1)
+                ref._target = None
+        ctrl._kernel = None
+        ctrl.backend = "python"
+
+    def _reference(self, what: str) -> Any:
+        ref = self.ctrl._posture_reference
+        if ref is None:
+            raise ConfigError(
+                f"{what} shapes the default law's postural reference; this controller's law "
+                f"is {self.ctrl.law!r}"
+            )
+        return ref
+
+    def _contact_set(self, contacts: tuple[str, ...], caps: bool) -> _ContactSet:
+        key = (contacts, caps)
+        if key not in self._sets:
+            self._sets[key] = _ContactSet(self.ctrl, contacts, caps)
+        return self._sets[key]
+
+    def _ordered(self, names: set[str]) -> tuple[str, ...]:
+        return tuple(c for c in self.robot.contacts if c in names)
+
+    def _reconfigure(self) -> None:
+        """Rebuild the kinematic stack: feet, holds of released feet, user tasks."""
+        ref = self.ctrl._posture_reference
+        if ref is None:
+            return
+        feet = [(self.robot.contact(c).frame_id, p) for c, p in self._feet.items()]
+        holds: list[FrameTask] = []
+        for name in self._released:
+            fid = self.robot.contact(name).frame_id
+            covered = np.zeros(6, dtype=bool)
+            for task in self.tasks.values():
+                if task.frame_id == fid:
+                    covered |= task.mask
+            if covered.all():
+                continue
+            frame = self.robot.model.frames[fid].name
+            hold = FrameTask(
+                self.robot, frame, [bool(x) for x in ~covered], 0.0, 0.0, f"hold {name}"
+            )
+            placement = ref.placement(fid)
+            hold.set_target(placement)
+            hold.start(placement)
+            hold.priority = 0
+            holds.append(hold)
+        ref.configure(feet, [*holds, *self.tasks.values()])
+
+    # --------------------------------------------------------------- tasks
+    def add_task(self, task: FrameTask, weight: float = 1.0, priority: int = 1) -> None:
+        """Add a frame task; its reference starts where q^d has the frame (no jump)."""
+        ref = self._reference("a frame task")
+        if not isinstance(task, FrameTask):
+            raise InvalidParameter("task", task, "must be a wbc.tasks.FrameTask")
+        if task.robot is not self.robot:
+            raise InvalidParameter("task", task, "was made for another robot")
+        if task.name in self.tasks:
+            raise InvalidParameter("task", task.name, "a task of that name is already added")
+        weight = require_positive("weight", weight)
+        priority = require_integer("priority", priority, low=0)
+        task.target  # noqa: B018 - raises ConfigError when never set
+        task.weight, task.priority = weight, priority
+        task.start(ref.placement(task.frame_id))
+        self.tasks[task.name] = task
+        self._reconfigure()
+
+    def remove_task(self, name: str) -> None:
+        """Remove the task ``name`` (a released foot it moved is held where q^d has it)."""
+        if name not in self.tasks:
+            raise ChoiceError("task", str(name), self.tasks)
+        del self.tasks[name]
+        self._reconfigure()
+
+    def set_posture(
+        self,
+        q_joints: dict[str, float] | np.ndarray,
+        duration: float = 0.0,
+        t: float | None = None,
+    ) -> None:
+        """Move the nominal posture by minimum jerk over ``duration`` [s] from time t."""
+        ref = self._reference("set_posture")
+        robot, model = self.robot, self.robot.model
+        duration = require_positive("duration", duration, allow_zero=True)
+        t_start = self._start_time(t)
+        current = self._nominal_at(t_start) if self._posture is not None else ref.q_nominal
+        target = np.array(current, dtype=float)
+        if isinstance(q_joints, dict):
+            for joint, angle in q_joints.items():
+                jid = robot.joint_id(joint)
+                if model.joints[jid].nq != 1:
+                    raise InvalidParameter("q_joints", joint, "only one-coordinate joints")
+                target[model.joints[jid].idx_q] = require_number(joint, angle)
+        else:
+            arr = np.asarray(q_joints, dtype=float).reshape(-1)
+            if arr.shape != (robot.na,) or not np.isfinite(arr).all():
+                raise InvalidParameter(
+                    "q_joints", q_joints, f"must be {robot.na} finite angles (actuated joints)"
+                )
+            target[robot.actuated_q] = arr
+        lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+        joints = robot.actuated_q
+        bad = (target[joints] < lower[joints]) | (target[joints] > upper[joints])
+        if bad.any():
+            names = [robot.model.names[1 + int(i)] for i in np.flatnonzero(bad)]
+            raise InvalidParameter("q_joints", names, "outside the joint position limits")
+        self._posture = (np.array(current, dtype=float), target, t_start, duration)
+
+    def _nominal_at(self, t: float) -> np.ndarray:
+        if self._posture is None:
+            raise ConfigError("no posture motion")  # pragma: no cover - callers check
+        q_from, q_to, t0, duration = self._posture
+        if duration <= 0.0:
+            s = 1.0 if t >= t0 else 0.0
+        else:
+            s = float(MinimumJerk((1.0, 0.0, 0.0), t0, duration).offset(t)[0][0])
+        return np.asarray(pin.interpolate(self.robot.model, q_from, q_to, s))
+
+    # ------------------------------------------------------------ contacts
+    def _start_time(self, t: float | None) -> float:
+        if t is not None:
+            return require_number("t", t)
+        last = self.ctrl._t_last
+        return 0.0 if last is None else last
+
+    def _check_transition(self, name: str, transition_time: float) -> float:
+        self.robot.contact(name)  # ContactNotFound for an undeclared contact
+        if self.ctrl.welded:
+            raise ConfigError(
+                "contact transitions need unilateral contacts (welded=False): welded feet "
+                "cannot leave the ground"
+            )
+        if self.transitions:
+            busy = next(iter(self.transitions))
+            raise InvalidParameter("contact", name, f"one transition at a time ({busy!r} runs)")
+        return require_positive("transition_time", transition_time, allow_zero=True)
+
+    def remove_contact(self, name: str, transition_time: float, t: float | None) -> None:
+        """Schedule the removal of an active contact (module docstring)."""
+        duration = self._check_transition(name, transition_time)
+        if name not in self.ctrl.contacts:
+            raise InvalidParameter("contact", name, f"not active (active: {self.ctrl.contacts})")
+        if len(self.ctrl.contacts) < 2:
+            raise InvalidParameter("contact", name, "the last contact cannot leave")
+        t0 = self._start_time(t)
+        self.transitions[name] = ContactTransition(name, "remove", t0, t0 + duration)
+
+    def add_contact(self, name: str, transition_time: float, t: float | None) -> None:
+        """Schedule the arrival of a declared contact (module docstring)."""
+        duration = self._check_transition(name, transition_time)
+        if name in self.ctrl.contacts:
+            raise InvalidParameter("contact", name, "already active")
+        t0 = self._start_time(t)
+        self.transitions[name] = ContactTransition(name, "add", t0, t0 + duration)
+
+    def _advance_schedule(self, t: float) -> None:
+        """Apply the set changes due at t (arrivals at their start, removals at their end)."""
+        ctrl = self.ctrl
+        ref = ctrl._posture_reference
+        for tr in list(self.transitions.values()):
+            if t < tr.t_start:
+                continue
+            active = set(ctrl.contacts)
+            if tr.kind == "add" and tr.name not in active:
+                ctrl.contacts = self._ordered(active | {tr.name})
+                if ref is not None:
+                    self._feet[tr.name] = ref.placement(self.robot.contact(tr.name).frame_id)
+                    self._feet = {c: self._feet[c] for c in self._ordered(set(self._feet))}
+                if tr.name in self._released:
+                    self._released.remove(tr.name)
+                self._reconfigure()
+            if t >= tr.t_end:
+                if tr.kind == "remove":
+                    ctrl.contacts = self._ordered(active - {tr.name})
+                    self._feet.pop(tr.name, None)
+                    self._released.append(tr.name)
+                    self._reconfigure()
+                del self.transitions[tr.name]
+
+    def _normal_force(self, name: str, state: CentroidalState) -> float:
+        """f_z [N] of contact ``name`` at the last tick, contact frame of ``state``.
+
+        m g when the last tick did not have the contact (or no tick ran yet).
+        """
+        f = self.ctrl.status.wrenches
+        contacts = self.ctrl.status.active_contacts
+        here = [c.name for c in state.contacts]
+        if name in contacts and name in here and f.shape == (6 * len(contacts),):
+            k = contacts.index(name)
+            rotation = state.contact_rotations[here.index(name)]
+            return float((rotation.T @ f[6 * k : 6 * k + 3])[2])
+        return self.robot.mass * 9.81
+
+    def _phase(self, t: float) -> tuple[dict[str, tuple[float, float]], tuple[str, float] | None]:
+        """Normal-force bounds per ramping contact, and (contact, weight of "without")."""
+        bounds: dict[str, tuple[float, float]] = {}
+        blend: tuple[str, float] | None = None
+        self._unload = {}
+        for tr in self.transitions.values():
+            if not tr.t_start <= t < tr.t_end:
+                continue
+            half = 0.5 * (tr.t_end - tr.t_start)
+            first = t < tr.t_start + half
+            s = (t - tr.t_start) / half if first else (t - tr.t_start - half) / half
+            s = min(max(s, 0.0), 1.0)
+            if tr.kind == "remove":
+                if first:
+                    f_start = self._f_min if tr.f_start is None else tr.f_start
+                    bounds[tr.name] = ((1.0 - s) * self._f_min, (1.0 - s) * f_start)
+                    self._unload[tr.name] = s
+                else:
+                    bounds[tr.name] = (0.0, 0.0)
+                    blend = (tr.name, s)
+                    self._unload[tr.name] = 1.0
+            elif first:
+                bounds[tr.name] = (0.0, 0.0)
+                blend = (tr.name, 1.0 - s)
+                self._unload[tr.name] = 1.0
+            else:
+                self._unload[tr.name] = 1.0 - s
+                f_top = self.robot.mass * 9.81
+                bounds[tr.name] = (s * self._f_min, max(s * f_top, s * self._f_min))
+        return bounds, blend
+
+    # ---------------------------------------------------------------- tick
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The controller's tick with the run-time stack (see the module docstring)."""
+        import time
+
+        ctrl = self.ctrl
+        start = time.perf_counter()
+        q, v = self.robot.check_state(q, v)
+        self._advance_schedule(t)
+        contacts = ctrl.contacts
+        ramping = any(tr.t_start <= t < tr.t_end for tr in self.transitions.values())
+        cs = self._contact_set(contacts, ramping)
+        ctrl.state, ctrl.qp = cs.state, cs.qp
+        cs.state.update(q, v)
+        for tr in self.transitions.values():
+            if tr.kind == "remove" and tr.f_start is None and t >= tr.t_start:
+                tr.f_start = max(self._normal_force(tr.name, cs.state), self._f_min)
+        bounds, blend = self._phase(t)
+        without: _ContactSet | None = None
+        if blend is not None:
+            without = self._contact_set(tuple(c for c in contacts if c != blend[0]), False)
+            without.state.update(q, v)
+            s = blend[1]
+            ctrl.momentum_task.angular_map = (1.0 - s) * cs.angular_map + s * without.angular_map
+        else:
+            ctrl.momentum_task.angular_map = cs.angular_map
+        ref = ctrl._posture_reference
+        if ref is not None and self._posture is not None:
+            ref.set_nominal(self._nominal_at(t))
+            if t >= self._posture[2] + self._posture[3]:
+                self._posture = None
+        t_dynamics = time.perf_counter()
+        x_d, hdot_star = ctrl._momentum_rate_desired(cs.state, t)
+        phi, t0, consistency = ctrl._torque_map(cs.state, q, v, cs.buffers)
+        if blend is not None and without is not None:
+            s = blend[1]
+            phi_w, t0_w, _ = ctrl._torque_map(without.state, q, v, without.buffers)
+            cols = np.concatenate(
+                [np.arange(6 * k, 6 * k + 6) for k, c in enumerate(contacts) if c != blend[0]]
+            )
+            phi = (1.0 - s) * phi
+            phi[:, cols] += s * phi_w
+            t0 = (1.0 - s) * t0 + s * t0_w
+        if bounds and not ctrl.welded:
+            weights = np.zeros(6 * len(contacts))
+            for k, name in enumerate(contacts):
+                f_min, f_max = bounds.get(name, (self._f_min, INFINITY))
+                cs.qp.set_normal_force_bounds(k, f_min, f_max)
+                if name in bounds:
+                    # f_x, f_y, τ_z, LOCAL_WORLD_ALIGNED (the soles are about level)
+                    weights[[6 * k, 6 * k + 1, 6 * k + 5]] = UNLOAD_WEIGHT * self._unload[name]
+            cs.qp.wrench_weights = weights
+        t_assembly = time.perf_counter()
+        return ctrl._finish_tick(
+            phi, t0, consistency, cs.state, hdot_star, x_d, q, (start, t_dynamics, t_assembly)
+        )

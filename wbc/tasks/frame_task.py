@@ -1,0 +1,271 @@
+"""A frame task of the kinematic reference stack: position and/or orientation of any frame.
+
+A :class:`FrameTask` does not ask the robot for an acceleration. It shapes the *reference*
+q^d(t) of the stable law (the ``default`` law's postural reference, solved every tick by
+:class:`wbc.model.inverse_kinematics.GaussNewtonIK` together with the feet and the CoM): the
+frame's reference placement x^d(t) follows the user's target x*(t) through the PD filter
+
+    ẍ^d = a* + K_d (v* − ẋ^d) + K_p (x* ⊖ x^d),
+
+(run on the error e = x* ⊖ x^d once per controller tick, semi-implicit Euler, rotations by
+the exponential map; :meth:`FrameTask.advance`), and the kinematic stack puts the frame of
+q^d at x^d. Every quantity is
+LOCAL_WORLD_ALIGNED, linear rows first: [p; θ] with θ = log₃(R* R^dᵀ). With the feed-forward
+(v*, a*) of a target that moves consistently and x^d started on it, x^d follows x* exactly
+(up to the integration); the gains set how a target that jumps is joined (critically
+damped by default, K_d = 2 √K_p). Since q^d(t) is a function of time only (never of the
+measured state), the closed loop keeps the stable law's structure (see the README).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import ConfigError, InvalidGain, InvalidParameter, require_number
+from ..model.robot import Robot
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+MASKS = {
+    "xyz": (True, True, True, False, False, False),
+    "rpy": (False, False, False, True, True, True),
+    "all": (True,) * 6,
+}
+"""Named masks: rows of [linear; angular], LOCAL_WORLD_ALIGNED."""
+
+
+def parse_mask(mask: str | Sequence[bool]) -> np.ndarray:
+    """The 6 row flags of ``mask`` (a name of :data:`MASKS` or 6 bools), shape (6,).
+
+    Raises:
+        InvalidParameter: Not a known name, not 6 bools, or no axis selected.
+    """
+    if isinstance(mask, str):
+        if mask not in MASKS:
+            raise InvalidParameter("mask", mask, f"choose one of {sorted(MASKS)} or 6 bools")
+        return np.array(MASKS[mask], dtype=bool)
+    flags = list(mask) if isinstance(mask, Sequence | np.ndarray) else None
+    if (
+        flags is None
+        or len(flags) != 6
+        or not all(isinstance(f, bool | np.bool_) for f in flags)
+        or not any(flags)
+    ):
+        raise InvalidParameter(
+            "mask", mask, "must be 'xyz', 'rpy', 'all' or 6 bools [lin; ang], one True at least"
+        )
+    return np.array(flags, dtype=bool)
+
+
+def _gain(name: str, value: float) -> float:
+    try:
+        x = require_number(name, value)
+    except InvalidParameter as err:
+        raise InvalidGain(name, value, "must be a finite number >= 0") from err
+    if x < 0:
+        raise InvalidGain(name, value, "must be >= 0")
+    return x
+
+
+class FrameTask:
+    """A frame's placement (masked axes) in the kinematic reference stack.
+
+    Args:
+        robot: The robot.
+        frame: Name of any frame of the model.
+        mask: ``"xyz"`` (position), ``"rpy"`` (orientation), ``"all"``, or 6 bools over
+            [linear; angular] LOCAL_WORLD_ALIGNED axes.
+        kp: K_p of the reference filter [1/s²], ≥ 0.
+        kd: K_d [1/s], ≥ 0; None: critically damped, 2 √K_p.
+        name: The task's name in the controller (default: ``frame``).
+
+    Attributes:
+        dim: Number of selected rows.
+        weight: Row scale within its priority level (set by the controller's ``add_task``).
+        priority: Level, 0 first (set by ``add_task``; the feet and CoM are level 0).
+
+    Raises:
+        FrameNotFound: Unknown frame.
+        InvalidParameter: Bad mask or name.
+        InvalidGain: Negative or non-finite gains.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        frame: str,
+        mask: str | Sequence[bool] = "all",
+        kp: float = 100.0,
+        kd: float | None = None,
+        name: str | None = None,
+    ) -> None:
+        self.robot = robot
+        self.frame = frame
+        self.frame_id = robot.frame_id(frame)
+        self.mask = parse_mask(mask)
+        self.dim = int(self.mask.sum())
+        self.kp = _gain("kp", kp)
+        self.kd = 2.0 * math.sqrt(self.kp) if kd is None else _gain("kd", kd)
+        if name is None:
+            name = frame
+        if not isinstance(name, str) or not name:
+            raise InvalidParameter("name", name, "must be a non-empty string")
+        self.name = name
+        self.weight = 1.0
+        self.priority = 1
+        self._target: pin.SE3 | None = None
+        self._target_velocity = np.zeros(6)
+        self._target_acceleration = np.zeros(6)
+        # reference state of the filter (x^d, ẋ^d, ẍ^d), LWA
+        self.reference: pin.SE3 | None = None
+        self.reference_velocity = np.zeros(6)
+        self.reference_acceleration = np.zeros(6)
+        self._error = np.zeros(6)
+        self._error_rate = np.zeros(6)
+        self._last: tuple[pin.SE3, np.ndarray, np.ndarray] = (
+            pin.SE3.Identity(),
+            *np.zeros((2, 6)),
+        )
+        self._data = robot.model.createData()
+
+    # ------------------------------------------------------------------ target
+    def set_target(
+        self,
+        placement: pin.SE3,
+        velocity: np.ndarray | Sequence[float] | None = None,
+        acceleration: np.ndarray | Sequence[float] | None = None,
+    ) -> None:
+        """Set the target x* (world frame) and its feed-forward (v*, a*), LWA, shapes (6,).
+
+        Raises:
+            InvalidParameter: Not an SE3, or feed-forward not 6 finite numbers.
+        """
+        if not isinstance(placement, pin.SE3):
+            raise InvalidParameter("placement", placement, "must be a pinocchio.SE3")
+        if not (np.isfinite(placement.homogeneous).all()):
+            raise InvalidParameter("placement", placement, "must be finite")
+        self._target = placement.copy()
+        self._target_velocity = self._twist("velocity", velocity)
+        self._target_acceleration = self._twist("acceleration", acceleration)
+
+    @staticmethod
+    def _twist(name: str, value: object) -> np.ndarray:
+        if value is None:
+            return np.zeros(6)
+        try:
+            arr = np.asarray(value, dtype=float).reshape(-1)
+        except (TypeError, ValueError) as err:
+            raise InvalidParameter(name, value, "must be 6 numbers [lin; ang]") from err
+        if arr.shape != (6,) or not np.isfinite(arr).all():
+            raise InvalidParameter(name, value, "must be 6 finite numbers [lin; ang]")
+        return arr
+
+    @property
+    def target(self) -> pin.SE3:
+        """The target placement x* (a copy).
+
+        Raises:
+            ConfigError: The target was never set.
+        """
+        return self._require_target().copy()
+
+    def _require_target(self) -> pin.SE3:
+        if self._target is None:
+            raise ConfigError(f"frame task {self.name!r}: set_target() was never called")
+        return self._target
+
+    # --------------------------------------------------------- reference filter
+    def start(self, placement: pin.SE3) -> None:
+        """Start the reference at ``placement``, at rest (where q^d has the frame)."""
+        target = self._require_target()
+        self.reference = placement.copy()
+        self.reference_velocity[:] = 0.0
+        self.reference_acceleration[:] = 0.0
+        self._error = self.placement_error(target, placement)
+        self._error_rate = self._target_velocity.copy()
+        self._last = (
+            target.copy(),
+            self._target_velocity.copy(),
+            self._target_acceleration.copy(),
+        )
+
+    def advance(self, dt: float) -> None:
+        """Move the reference by dt [s] toward the target now set.
+
+        The filter runs on the error e = x* ⊖ x^d: ë = −K_d ė − K_p e (semi-implicit Euler),
+        x^d = x* ⊖ e, ẋ^d = v* − ė, ẍ^d = a* − ë. The part of the target's motion that its
+        last feed-forward predicted, x*_prev ⊕ (v* dt + a* dt²/2), is followed exactly; the
+        rest (a retarget, a jump) enters e, so x^d stays continuous and joins the target
+        through the PD dynamics.
+        """
+        target = self._require_target()
+        if self.reference is None:
+            raise ConfigError(f"frame task {self.name!r} is not in a controller")
+        if dt <= 0.0:
+            return
+        x_prev, v_prev, a_prev = self._last
+        predicted = pin.SE3(
+            pin.exp3(dt * v_prev[3:] + 0.5 * dt * dt * a_prev[3:]) @ x_prev.rotation,
+            x_prev.translation + dt * v_prev[:3] + 0.5 * dt * dt * a_prev[:3],
+        )
+        e, de = self._error, self._error_rate
+        dde = -self.kd * de - self.kp * e
+        de += dt * dde
+        # the unpredicted part of the target's motion: its position enters e now, its
+        # velocity enters ė from now on (so x^d and ẋ^d stay continuous)
+        e += self.placement_error(target, predicted) + dt * de
+        de += self._target_velocity - (v_prev + dt * a_prev)
+        self.reference.translation = target.translation - e[:3]
+        self.reference.rotation = pin.exp3(-e[3:]) @ target.rotation
+        self.reference_velocity[:] = self._target_velocity - de
+        self.reference_acceleration[:] = self._target_acceleration - dde
+        self._last = (
+            target.copy(),
+            self._target_velocity.copy(),
+            self._target_acceleration.copy(),
+        )
+
+    @staticmethod
+    def placement_error(a: pin.SE3, b: pin.SE3) -> np.ndarray:
+        """The difference a ⊖ b = [p_a − p_b; log₃(R_a R_bᵀ)], world axes, (6,) [m, rad]."""
+        out = np.empty(6)
+        out[:3] = a.translation - b.translation
+        out[3:] = pin.log3(a.rotation @ b.rotation.T)
+        return out
+
+    # ------------------------------------------------------- kinematic residual
+    def compute(self, model: pin.Model, data: pin.Data, err: np.ndarray, jac: np.ndarray) -> None:
+        """The stack's residual e = mask(x(q) ⊖ x^d) (dim,) and J (dim, nv), from ``data``."""
+        ref = self.reference if self.reference is not None else self._require_target()
+        placement = data.oMf[self.frame_id]
+        err[:] = self.placement_error(placement, ref)[self.mask]
+        jac[:] = pin.getFrameJacobian(model, data, self.frame_id, _LWA)[self.mask]
+
+    def error(self, q: np.ndarray) -> np.ndarray:
+        """mask(x(q) ⊖ x*): the frame of q against the target, shape (dim,) [m, rad].
+
+        Raises:
+            ConfigError: The target was never set.
+        """
+        target = self._require_target()
+        q, _ = self.robot.check_state(q)
+        pin.framesForwardKinematics(self.robot.model, self._data, q)
+        return self.placement_error(self._data.oMf[self.frame_id], target)[self.mask]
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """The selected rows of the frame's LWA Jacobian at q, shape (dim, nv)."""
+        q, _ = self.robot.check_state(q)
+        model, data = self.robot.model, self._data
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        return pin.getFrameJacobian(model, data, self.frame_id, _LWA)[self.mask]
+
+    def __repr__(self) -> str:
+        axes = "".join("xyzXYZ"[i] if m else "-" for i, m in enumerate(self.mask))
+        return (
+            f"FrameTask(name={self.name!r}, frame={self.frame!r}, mask={axes!r}, "
+            f"kp={self.kp:g}, kd={self.kd:g}, weight={self.weight:g}, priority={self.priority})"
+        )
