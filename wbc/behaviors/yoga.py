@@ -239,10 +239,15 @@ class YogaBehavior:
             self._register(f"q.{joint}", f"{robot.name}.{joint}.angle")
         states = [State("two_feet", transitions=[Transition("", after(spec.settle))])]
         sides = ("left", "right") if side == "both" else (side,)
+        touched: set[str] = set()
         for s in sides:
             stance, swing = (names[0], names[1]) if s == "left" else (names[1], names[0])
             postures_s = yoga_postures(robot, spec, stance, prefixes)[:postures]
+            touched |= {j for _, joints, _, _ in postures_s for j in joints}
+            touched |= set(self._swing_leg(swing, prefixes))
             states += self._side_states(s, stance, swing, postures_s, prefixes)
+        # the joints the sequence moves go back to their start; the others are never sent
+        self._home = {j: a for j, a in self._home.items() if j in touched}
         states.append(State("done", final=True))
         # every transition above targets "" (the next state in the list): link them
         linked = []

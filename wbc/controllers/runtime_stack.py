@@ -273,9 +273,12 @@ class RuntimeStack:
             target[robot.actuated_q] = arr
         lower, upper = model.lowerPositionLimit, model.upperPositionLimit
         joints = robot.actuated_q
-        bad = (target[joints] < lower[joints]) | (target[joints] > upper[joints])
+        # only the joints this call moves: the standing solver may leave an untouched joint
+        # a hair outside its limits (Talos' grippers, 2e-5 deg above 0)
+        moved = target[joints] != np.asarray(current, dtype=float)[joints]
+        bad = moved & ((target[joints] < lower[joints]) | (target[joints] > upper[joints]))
         if bad.any():
-            names = [robot.model.names[1 + int(i)] for i in np.flatnonzero(bad)]
+            names = [robot.actuated_joints[int(i)] for i in np.flatnonzero(bad)]
             raise InvalidParameter("q_joints", names, "outside the joint position limits")
         self._posture = (np.array(current, dtype=float), target, t_start, duration)
 
