@@ -38,6 +38,7 @@ class FakeTask:
 
 class FakeController:
     def __init__(self, robot):
+        self.robot = robot
         self.q_desired = robot.q0.copy()
         self.tasks: dict[str, FakeTask] = {}
         self.calls: list[tuple[Any, ...]] = []
@@ -57,6 +58,19 @@ class FakeController:
 
     def remove_contact(self, name, transition_time, t):
         self.calls.append(("remove_contact", name, transition_time, t))
+
+    def posture_reference(self):
+        qa = self.q_desired[self.robot.actuated_q].copy()
+        for i, j in enumerate(self.robot.actuated_joints):
+            qa[i] = self.posture.get(j, qa[i])
+        return qa, np.zeros_like(qa)
+
+    def posture_reference_state(self):
+        q = self.q_desired.copy()
+        model = self.robot.model
+        for j, a in self.posture.items():
+            q[model.joints[model.getJointId(j)].idx_q] = a
+        return q, np.zeros(model.nv), np.zeros(model.nv)
 
     def set_posture(self, joints, duration=0.0, t=None):
         self.posture.update(joints)
@@ -164,16 +178,9 @@ def test_left_sequence_waits_for_the_measured_forces(icub):
     assert phases["com_to_left"]["end_s"] - phases["com_to_left"]["start_s"] == pytest.approx(
         spec.com_duration, abs=DT + 1e-9
     )
-    # the commands, in order: contact out, task in (lift), task out (posture frozen), ...
+    # the commands, in order: contact out, swing task in (lift) until the foot has landed
     kinds = [c[0] for c in ctrl.calls if c[0] != "set_posture"]
-    assert kinds == [
-        "remove_contact",
-        "add_task",
-        "remove_task",
-        "add_task",
-        "add_contact",
-        "remove_task",
-    ]
+    assert kinds == ["remove_contact", "add_task", "add_contact", "remove_task"]
     removal = next(c for c in ctrl.calls if c[0] == "remove_contact")
     assert removal[1:] == ("r_sole", spec.contact_transition, phases["unload_r_sole"]["start_s"])
     postures = [c for c in ctrl.calls if c[0] == "set_posture"]

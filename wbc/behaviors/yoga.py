@@ -18,20 +18,28 @@ state                       entry action                                     lea
 ``lift_W``                  frame task on W, lifted by minimum jerk by       after
                             ``lift_height``                                  ``lift_duration``,
                                                                              W 5 cm up at least
-``balance_S``               posture frozen where the lift left it, task off  after ``settle``
-``yoga_S_<i>_<name>``       posture i by minimum jerk (``set_posture``)      after its duration
-                                                                             + hold
-``prepare_W``               back to the lifted posture                       its duration, and
+``balance_S``               the swing leg's nominal posture moved to the      after ``settle``
+                            lifted one (q^d's), over ``settle``
+``yoga_S_<i>_<name>``       posture i by minimum jerk (``set_posture``); the  after its duration
+                            swing task's target carried to where posture i    + hold
+                            puts the foot (forward kinematics of q^d)
+``prepare_W``               back to the lifted posture and foot placement     its duration, and
                                                                              swing-leg joint
                                                                              error < 5°
-``touchdown_W``             frame task on W: minimum jerk to 1 cm above its  f_z(W) > 50 N
+``touchdown_W``             swing target: minimum jerk to 1 cm above its      f_z(W) > 50 N
                             starting place, then down at 2 cm/s              (measured)
-``load_W``                  W's contact added (ramped up)                    after the ramp
+``load_W``                  target held where the foot stands; W's contact    after the ramp
+                            added (ramped up)
 ``com_to_middle_S``         task off; CoM and posture back to the start      after
                                                                              ``com_duration``,
                                                                              CoM error < 1 cm
 ``done``                    (final)
 ==========================  ===============================================  ===================
+
+The swing foot keeps its frame task from the lift to the landing: the kinematic stack holds a
+released foot that no task covers where it is, so the swing leg moves by its frame task, whose
+target follows each posture (the posture's joints also go to the nominal posture, for the
+torso, the arms and the redundancy).
 
 ``side="both"`` runs the left sequence then the right one (the postures mirrored with
 :func:`wbc.model.mirror.mirror_posture`). Transitions read the simulator's sensors only
@@ -222,6 +230,8 @@ class YogaBehavior:
         self._weight = robot.mass * float(np.linalg.norm(robot.gravity))
         self._swing_ref: SwingReference | None = None
         self._lifted: dict[str, float] = {}
+        self._lifted_foot = pin.SE3.Identity()
+        self._swing, self._stance = names[1], names[0]
         self._leg_target: dict[str, float] = {}
         self.events: list[tuple[float, str, str, float]] = []
         self.swing_error: list[tuple[float, float]] = []
@@ -317,7 +327,7 @@ class YogaBehavior:
             ),
             State(
                 f"lift_{swing}",
-                lambda t: self._lift(t, swing),
+                lambda t: self._lift(t, swing, stance),
                 [
                     Transition(
                         "",
@@ -358,7 +368,7 @@ class YogaBehavior:
             ),
             State(
                 f"load_{swing}",
-                lambda t: self._contact(t, "add", swing),
+                lambda t: self._load(t, swing),
                 [Transition("", after(ramp))],
             ),
             State(
@@ -422,8 +432,8 @@ class YogaBehavior:
             self.controller.add_task(task, weight=1.0, priority=1)
         self._swing_ref = reference
 
-    def _lift(self, t: float, swing: str) -> None:
-        self._swing = swing
+    def _lift(self, t: float, swing: str, stance: str) -> None:
+        self._swing, self._stance = swing, stance
         start = self._placement(swing)
         final = start.copy()
         final.translation[2] += self.spec.lift_height
@@ -437,6 +447,14 @@ class YogaBehavior:
         final.translation[2] += APPROACH_HEIGHT
         motion = MinimumJerkPlacement(self._placement(swing), final, t, self.spec.lift_duration)
         self._start_swing(t, SwingReference(motion, approach_speed=APPROACH_SPEED))
+
+    def _load(self, t: float, swing: str) -> None:
+        """Touchdown sensed: hold the foot's target where the foot is (flat), add the contact."""
+        if self._swing_ref is not None:
+            target, _, _ = self._swing_ref.sample(t)
+            here = pin.SE3(target.rotation, self._placement(swing).translation)
+            self._swing_ref = SwingReference(MinimumJerkPlacement(here, here, t, 1.0))
+        self._contact(t, "add", swing)
 
     def _stop_swing(self) -> None:
         if SWING_TASK in self.controller.tasks:
@@ -454,13 +472,46 @@ class YogaBehavior:
         self.swing_error.append((t, float(np.linalg.norm(p - placement.translation))))
 
     def _freeze_leg(self, t: float, leg: tuple[str, ...]) -> None:
-        """Make the swing leg's posture where the lift left it, then drop the foot task."""
-        self._lifted = {j: self.signals[f"q.{j}"] for j in leg}
-        self.controller.set_posture(dict(self._lifted), duration=0.0, t=t)
-        self._stop_swing()
+        """Record the lifted posture (the swing leg of q^d) and foot placement.
+
+        The leg's nominal posture goes to the lifted one over ``settle`` (a step of the
+        nominal posture steps q^d, and the torques with it).
+        """
+        q_d, _ = self.controller.posture_reference()
+        index = {j: i for i, j in enumerate(self.robot.actuated_joints)}
+        self._lifted = {j: float(q_d[index[j]]) for j in leg}
+        if self._swing_ref is not None:
+            self._lifted_foot = self._swing_ref.sample(t)[0]
+        self.controller.set_posture(dict(self._lifted), duration=max(self.spec.settle, 0.1), t=t)
+
+    def _foot_of_posture(self, joints: Mapping[str, float]) -> pin.SE3:
+        """Where the swing sole goes (world frame) for the posture ``joints`` [rad].
+
+        Forward kinematics of q^d with the posture's joints replaced, placed relative to the
+        stance sole: the frame task carries the leg there.
+        """
+        state = self.controller.posture_reference_state()
+        model, data = self.robot.model, self.robot.model.createData()
+        q = np.array(state[0] if state is not None else self.sim.q, dtype=float)
+        pin.framesForwardKinematics(model, data, q)
+        stance_fid = self.robot.contact(self._stance).frame_id
+        swing_fid = self.robot.contact(self._swing).frame_id
+        stance = data.oMf[stance_fid].copy()
+        for joint, angle in joints.items():
+            q[model.joints[model.getJointId(joint)].idx_q] = angle
+        pin.framesForwardKinematics(model, data, q)
+        return stance * (data.oMf[stance_fid].inverse() * data.oMf[swing_fid])
+
+    def _move_swing(self, t: float, final: pin.SE3, duration: float) -> None:
+        """The swing foot's target from where it is now to ``final`` by minimum jerk."""
+        if self._swing_ref is None:
+            return
+        start = self._swing_ref.sample(t)[0]
+        self._swing_ref = SwingReference(MinimumJerkPlacement(start, final, t, duration))
 
     def _posture(self, t: float, *, joints: Mapping[str, float], duration: float) -> None:
         self.controller.set_posture(dict(joints), duration=duration, t=t)
+        self._move_swing(t, self._foot_of_posture(joints), duration)
 
     def _prepare(self, t: float) -> None:
         """The swing leg back to its lifted posture, the rest of the body to the start."""
@@ -469,6 +520,7 @@ class YogaBehavior:
             {**others, **self._lifted}, duration=self.spec.lift_duration, t=t
         )
         self._leg_target = dict(self._lifted)
+        self._move_swing(t, self._lifted_foot, self.spec.lift_duration)
 
     def _back_to_start(self, t: float) -> None:
         self._stop_swing()
