@@ -27,7 +27,7 @@ state                       entry action                                     lea
                                                                              swing-leg joint
                                                                              error < 5°
 ``touchdown_W``             swing target: minimum jerk to 1 cm above its      f_z(W) > 50 N
-                            starting place, then down at 2 cm/s              (measured)
+                            starting place, then down at 1 cm/s              (measured)
 ``load_W``                  target held where the foot stands; W's contact    after the ramp
                             added (ramped up)
 ``com_to_middle_S``         task off; CoM and posture back to the start      after
@@ -81,7 +81,7 @@ JOINT_TOLERANCE = math.radians(5.0)
 TOUCHDOWN_FORCE = 50.0
 #: The descent stops this high above the ground [m], then approaches at APPROACH_SPEED.
 APPROACH_HEIGHT = 0.01
-APPROACH_SPEED = 0.02
+APPROACH_SPEED = 0.01
 """[m/s]"""
 SWING_TASK = "swing"
 
