@@ -15,9 +15,9 @@ EXAMPLE = Path(__file__).parents[2] / "examples" / "humanoid_icub_yoga.py"
 
 @pytest.mark.xfail(
     strict=True,
-    reason="known obstacle (#15): the default law loses stability with the CoM ≈ 4 cm off "
-    "the middle of the feet (torques explode at t ≈ 2.3 s of com_to_left); remove this "
-    "marker once the CoM reaches the sole",
+    reason="known obstacle (#15): the default law loses stability with iCub's CoM 4.1 cm off "
+    "the middle of the feet (torques explode at t = 2.31 s, 1.31 s into com_to_left; the "
+    "sole is 10.6 cm away); remove this marker once the CoM reaches the sole",
 )
 def test_shortened_yoga_on_the_left_foot_meets_the_acceptance_limits():
     """One side, two postures, shortened timings: the sequence completes through the
