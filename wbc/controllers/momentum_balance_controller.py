@@ -701,13 +701,17 @@ class MomentumBalanceController:
         """
         self._stack("a frame task").add_task(task, weight, priority)
 
-    def remove_task(self, name: str) -> None:
-        """Remove the task ``name`` (a released foot is then held where q^d has it).
+    def remove_task(self, name: str, transition_time: float = 0.5) -> None:
+        """Remove the task ``name``, continuously.
+
+        The directions it held go back to the nominal posture by minimum jerk over
+        ``transition_time`` [s] (0: in one tick); a released foot is held where q^d has it.
 
         Raises:
             ChoiceError: No task of that name.
+            InvalidParameter: transition_time < 0.
         """
-        self._stack("a frame task").remove_task(name)
+        self._stack("a frame task").remove_task(name, transition_time)
 
     @property
     def tasks(self) -> dict[str, FrameTask]:

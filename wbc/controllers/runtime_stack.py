@@ -33,6 +33,7 @@ the compiled tick's postural reference.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -49,7 +50,6 @@ from ..exceptions import (
 )
 from ..model.centroidal import CentroidalState
 from ..qp.contact_wrench_qp import ContactWrenchQP
-from ..qp.problem import INFINITY
 from ..references.com_trajectories import MinimumJerk
 from ..tasks.feet_fixed import feet_fixed_momentum_map
 from ..tasks.frame_task import FrameTask
@@ -58,6 +58,11 @@ if TYPE_CHECKING:
     from .momentum_balance_controller import MomentumBalanceController, TorqueMapBuffers
 
 TRANSITION_KINDS = ("add", "remove")
+GRAVITY = 9.81
+"""g [m/s²] for the robot's weight m g, the scale of the normal-force bounds."""
+FREE_FACTOR = 10.0
+"""f_max of a contact that is not ramping, in robot weights (never binding; a finite bound,
+as proxsuite's infeasibility detection misfires on warm starts with 1e20 rows)."""
 UNLOAD_WEIGHT = 1.0
 """Weight w [(N·m)²/N²] of a ramping contact's wrench in the QP cost, times its unloaded
 fraction: the tangential forces and moments of a leaving contact go to zero with f_z
@@ -71,8 +76,9 @@ class ContactTransition:
     Attributes:
         name: The contact.
         kind: ``"add"`` or ``"remove"``.
-        t_start: Start [s].
-        t_end: End [s] (t_start + transition time).
+        t_start: Start [s] (NaN until the next tick, when none was given).
+        t_end: End [s] (t_start + duration).
+        duration: The transition time [s].
         f_start: f_z [N] of a leaving contact when its ramp started (None before).
     """
 
@@ -80,6 +86,7 @@ class ContactTransition:
     kind: str
     t_start: float
     t_end: float
+    duration: float
     f_start: float | None = None
 
 
@@ -93,8 +100,11 @@ class _ContactSet:
         self.contacts = contacts
         self.state = CentroidalState(robot, contacts)
         template = ctrl.wrench_constraints[0]
+        weight = robot.mass * GRAVITY
         constraints = [
-            dataclasses.replace(template, contact=s, max_normal_force=INFINITY if caps else None)
+            dataclasses.replace(
+                template, contact=s, max_normal_force=FREE_FACTOR * weight if caps else None
+            )
             for s in robot.contact_list(contacts)
         ]
         old = ctrl.qp
@@ -238,12 +248,22 @@ class RuntimeStack:
         self.tasks[task.name] = task
         self._reconfigure()
 
-    def remove_task(self, name: str) -> None:
-        """Remove the task ``name`` (a released foot it moved is held where q^d has it)."""
+    def remove_task(self, name: str, transition_time: float = 0.5) -> None:
+        """Remove the task ``name``; the directions it held return to the nominal posture.
+
+        The nominal posture restarts from the present q^d and goes back to the nominal one
+        by minimum jerk over ``transition_time`` (the null-space pull would otherwise move
+        q^d there in one step). A released foot the task moved is held where q^d has it.
+        """
         if name not in self.tasks:
             raise ChoiceError("task", str(name), self.tasks)
+        duration = require_positive("transition_time", transition_time, allow_zero=True)
+        ref = self.ctrl._posture_reference
         del self.tasks[name]
         self._reconfigure()
+        if ref is not None and duration > 0.0:
+            final = ref.q_nominal if self._posture is None else self._posture[1]
+            self._posture = (ref.q.copy(), np.array(final, dtype=float), -math.inf, duration)
 
     def set_posture(
         self,
@@ -256,7 +276,10 @@ class RuntimeStack:
         robot, model = self.robot, self.robot.model
         duration = require_positive("duration", duration, allow_zero=True)
         t_start = self._start_time(t)
-        current = self._nominal_at(t_start) if self._posture is not None else ref.q_nominal
+        if math.isnan(t_start):
+            t_start = -math.inf  # the next tick's time (set by that tick)
+        moving = self._posture is not None and t_start != -math.inf
+        current = self._nominal_at(t_start) if moving else ref.q_nominal
         target = np.array(current, dtype=float)
         if isinstance(q_joints, dict):
             for joint, angle in q_joints.items():
@@ -290,11 +313,10 @@ class RuntimeStack:
         return np.asarray(pin.interpolate(self.robot.model, q_from, q_to, s))
 
     # ------------------------------------------------------------ contacts
-    def _start_time(self, t: float | None) -> float:
-        if t is not None:
-            return require_number("t", t)
-        last = self.ctrl._t_last
-        return 0.0 if last is None else last
+    @staticmethod
+    def _start_time(t: float | None) -> float:
+        """The start time given, or NaN: the next tick's time (set by that tick)."""
+        return math.nan if t is None else require_number("t", t)
 
     def _check_transition(self, name: str, transition_time: float) -> float:
         self.robot.contact(name)  # ContactNotFound for an undeclared contact
@@ -316,7 +338,7 @@ class RuntimeStack:
         if len(self.ctrl.contacts) < 2:
             raise InvalidParameter("contact", name, "the last contact cannot leave")
         t0 = self._start_time(t)
-        self.transitions[name] = ContactTransition(name, "remove", t0, t0 + duration)
+        self.transitions[name] = ContactTransition(name, "remove", t0, t0 + duration, duration)
 
     def add_contact(self, name: str, transition_time: float, t: float | None) -> None:
         """Schedule the arrival of a declared contact (module docstring)."""
@@ -324,13 +346,15 @@ class RuntimeStack:
         if name in self.ctrl.contacts:
             raise InvalidParameter("contact", name, "already active")
         t0 = self._start_time(t)
-        self.transitions[name] = ContactTransition(name, "add", t0, t0 + duration)
+        self.transitions[name] = ContactTransition(name, "add", t0, t0 + duration, duration)
 
     def _advance_schedule(self, t: float) -> None:
         """Apply the set changes due at t (arrivals at their start, removals at their end)."""
         ctrl = self.ctrl
         ref = ctrl._posture_reference
         for tr in list(self.transitions.values()):
+            if math.isnan(tr.t_start):
+                tr.t_start, tr.t_end = t, t + tr.duration
             if t < tr.t_start:
                 continue
             active = set(ctrl.contacts)
@@ -362,7 +386,7 @@ class RuntimeStack:
             k = contacts.index(name)
             rotation = state.contact_rotations[here.index(name)]
             return float((rotation.T @ f[6 * k : 6 * k + 3])[2])
-        return self.robot.mass * 9.81
+        return self.robot.mass * GRAVITY
 
     def _phase(self, t: float) -> tuple[dict[str, tuple[float, float]], tuple[str, float] | None]:
         """Normal-force bounds per ramping contact, and (contact, weight of "without")."""
@@ -391,7 +415,7 @@ class RuntimeStack:
                 self._unload[tr.name] = 1.0
             else:
                 self._unload[tr.name] = 1.0 - s
-                f_top = self.robot.mass * 9.81
+                f_top = self.robot.mass * GRAVITY
                 bounds[tr.name] = (s * self._f_min, max(s * f_top, s * self._f_min))
         return bounds, blend
 
@@ -411,7 +435,10 @@ class RuntimeStack:
         cs.state.update(q, v)
         for tr in self.transitions.values():
             if tr.kind == "remove" and tr.f_start is None and t >= tr.t_start:
-                tr.f_start = max(self._normal_force(tr.name, cs.state), self._f_min)
+                # a slack of f_min above the present f_z: the bound becomes active a few
+                # ticks later, not at once (a degenerate start that proxsuite's warm start
+                # misreads as infeasible)
+                tr.f_start = max(self._normal_force(tr.name, cs.state), 0.0) + self._f_min
         bounds, blend = self._phase(t)
         without: _ContactSet | None = None
         if blend is not None:
@@ -423,6 +450,8 @@ class RuntimeStack:
             ctrl.momentum_task.angular_map = cs.angular_map
         ref = ctrl._posture_reference
         if ref is not None and self._posture is not None:
+            if self._posture[2] == -math.inf:
+                self._posture = (*self._posture[:2], t, self._posture[3])
             ref.set_nominal(self._nominal_at(t))
             if t >= self._posture[2] + self._posture[3]:
                 self._posture = None
@@ -441,7 +470,8 @@ class RuntimeStack:
         if bounds and not ctrl.welded:
             weights = np.zeros(6 * len(contacts))
             for k, name in enumerate(contacts):
-                f_min, f_max = bounds.get(name, (self._f_min, INFINITY))
+                f_free = FREE_FACTOR * self.robot.mass * GRAVITY
+                f_min, f_max = bounds.get(name, (self._f_min, f_free))
                 cs.qp.set_normal_force_bounds(k, f_min, f_max)
                 if name in bounds:
                     # f_x, f_y, τ_z, LOCAL_WORLD_ALIGNED (the soles are about level)
