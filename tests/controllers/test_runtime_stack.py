@@ -251,3 +251,50 @@ def test_set_posture_follows_minimum_jerk(icub: wbc.Robot) -> None:
     assert state is not None
     # the elbow is free of the feet and almost of the CoM: q^d takes most of the new angle
     assert state[0][idx] - start > 0.3
+
+
+@pytest.mark.skipif(wbc.kernels.load() is None, reason="the compiled kernels are not installed")
+def test_first_change_moves_the_compiled_tick_to_python_continuously(icub: wbc.Robot) -> None:
+    """The Python tick continues from the compiled tick's postural reference.
+
+    Both ticks compute the same law (tested tick by tick elsewhere to ~1e-9 relative), so the
+    torque across the switch changes like a plain tick: the CoM sinusoid moves τ by ≈ 1e-3
+    N·m per tick here; 1e-2 bounds it with a margin and is 1000× below the abrupt contact
+    switch.
+    """
+    from wbc.references import Sinusoid
+
+    ctrl = wbc.momentum_balance(
+        icub, com_reference=Sinusoid(amplitude=0.01, frequency=0.5, axis="y"), backend="kernel"
+    )
+    assert ctrl.backend == "kernel"
+    sim = wbc.Simulator(icub, dt=DT)
+    taus = []
+    for k in range(200):
+        if k == 100:
+            ctrl.set_posture(
+                {"r_elbow": float(icub.q0[icub.model.joints[icub.joint_id("r_elbow")].idx_q])}
+            )
+            assert ctrl.backend == "python"
+        tau = ctrl.compute(sim.time, sim.q, sim.v)
+        sim.actuate(tau)
+        taus.append(tau.copy())
+    jumps = np.abs(np.diff(np.array(taus), axis=0)).max(axis=1)
+    assert jumps[99] < 1e-2, jumps[95:105]
+
+
+def test_readme_snippet_runs_and_prints_what_it_says() -> None:
+    """The README's run-time API snippet (section "Tasks and contacts at run time")."""
+    import contextlib
+    import io
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    section = readme[readme.index("## Tasks and contacts at run time") :]
+    code, output = re.search(r"```python\n(.*?)```\n\n```\n(.*?)```", section, re.S).groups()  # type: ignore[union-attr]
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, "README.md", "exec"), {})
+    # "python" with or without the compiled kernels: the first change moves to the Python tick
+    assert out.getvalue().strip() == output.strip()
