@@ -55,12 +55,11 @@ from ..model.robot import Robot
 from ..qp.contact_wrench_qp import FAILED, OK, ContactWrenchQP
 from ..qp.problem import INFINITY, Problem, Solution
 from ..references.com_trajectories import ComReference, Constant
-from ..tasks.frame_task import FrameTask
 from ..tasks.momentum_task import MomentumTask
 from ..tasks.posture_reference import GN_CONVERGED, GN_DAMPING, ComConsistentPosture
 from ..tasks.posture_task import PostureTask
 from .gains import BalanceGains, MomentumGains, resolve_gains
-from .runtime_stack import RuntimeStack
+from .runtime_stack import RuntimeChanges, RuntimeStack, TorqueMapBuffers
 
 LAWS = ("default", "classical", "lemma2")
 PINV_DAMPING = 1e-10
@@ -108,33 +107,7 @@ class ControllerStatus:
     active_contacts: tuple[str, ...] = ()
 
 
-class TorqueMapBuffers:
-    """Work arrays of the affine torque map for one contact set (6 n_c wrench rows).
-
-    Args:
-        na: Actuated joints.
-        nc6: 6 n_c.
-        nv: Velocity size.
-        n_consistency: Rows of the passive-joint consistency E f = e (0 without elastic joints).
-    """
-
-    def __init__(self, na: int, nc6: int, nv: int, n_consistency: int = 0) -> None:
-        self.nc6 = nc6
-        self.n_consistency = n_consistency
-        self.jm = np.zeros((nc6, nv))
-        self.jmjh = np.zeros((nc6, nc6 + 1))
-        self.jt_h = np.zeros((nv, nc6 + 1))
-        self.lw = np.zeros((nc6, na))
-        self.gram = np.zeros((nc6, nc6))
-        self.gram_diag = np.arange(nc6) * (nc6 + 1)
-        self.null = np.zeros((na, na))
-        self.lam_rhs = np.zeros((nc6, nc6 + 1))
-        self.post = np.zeros((na, nc6 + 1))
-        self.post_out = np.zeros((na, nc6 + 1))
-        self.phi_t0 = np.zeros((na, nc6 + 1))
-
-
-class MomentumBalanceController:
+class MomentumBalanceController(RuntimeChanges):
     """Momentum-based balancing controller; ``compute(t, q, v) -> τ`` over actuated joints.
 
     Args:
@@ -671,115 +644,6 @@ class MomentumBalanceController:
                 self._last_tau = tau
                 return tau.copy()
         return self._last_tau.copy()
-
-    # ------------------------------------------------- run-time tasks and contacts
-    def _stack(self, what: str | None = None) -> RuntimeStack:
-        """The run-time stack, made at the first change (the tick becomes Python's)."""
-        if what is not None and self._posture_reference is None:
-            raise ConfigError(
-                f"{what} shapes the default law's postural reference; this controller's law "
-                f"is {self.law!r}"
-            )
-        if self._runtime is None:
-            self._runtime = RuntimeStack(self)
-        return self._runtime
-
-    def add_task(self, task: FrameTask, weight: float = 1.0, priority: int = 1) -> None:
-        """Add a frame task to the reference's kinematic stack, while running.
-
-        Its reference starts where q^d has the frame, at rest, and then follows the task's
-        target through the task's PD filter (:mod:`wbc.tasks.frame_task`).
-
-        Args:
-            task: The task; its target must be set.
-            weight: Row scale within its priority level (> 0).
-            priority: Level (0: with the feet and the CoM; larger: in their null space).
-
-        Raises:
-            ConfigError: The target was never set, or the law is not ``default``.
-            InvalidParameter: A task of that name exists, or a bad weight or priority.
-        """
-        self._stack("a frame task").add_task(task, weight, priority)
-
-    def remove_task(self, name: str, transition_time: float = 0.5) -> None:
-        """Remove the task ``name``, continuously.
-
-        The directions it held go back to the nominal posture by minimum jerk over
-        ``transition_time`` [s] (0: in one tick); a released foot is held where q^d has it.
-
-        Raises:
-            ChoiceError: No task of that name.
-            InvalidParameter: transition_time < 0.
-        """
-        self._stack("a frame task").remove_task(name, transition_time)
-
-    @property
-    def tasks(self) -> dict[str, FrameTask]:
-        """The frame tasks added at run time, name -> task (a new dict)."""
-        return {} if self._runtime is None else dict(self._runtime.tasks)
-
-    def set_posture(
-        self,
-        q_joints: dict[str, float] | np.ndarray,
-        duration: float = 0.0,
-        t: float | None = None,
-    ) -> None:
-        """Move the nominal posture of the ``default`` law's reference, by minimum jerk.
-
-        Args:
-            q_joints: Joint name -> angle [rad] (other joints unchanged), or the actuated
-                joints' angles in model order, shape (na,).
-            duration: Duration of the minimum-jerk motion [s] (0: at once, a step).
-            t: Start [s] (None: the last tick's time).
-
-        Raises:
-            JointNotFound: Unknown joint.
-            InvalidParameter: Wrong size, non-finite, outside the joint limits, or duration < 0.
-            ConfigError: The law is not ``default``.
-        """
-        self._stack("set_posture").set_posture(q_joints, duration, t)
-
-    def remove_contact(
-        self, name: str, transition_time: float = 0.5, t: float | None = None
-    ) -> None:
-        """Let contact ``name`` leave over ``transition_time`` [s] from t (torques continuous).
-
-        First half: its normal-force bounds ramp to zero (CoP and friction rows kept); second
-        half: the torque map blends to the one without it; then it leaves the QP. 0: the
-        abrupt switch. See :mod:`wbc.controllers.runtime_stack`.
-
-        Raises:
-            ContactNotFound: Not a declared contact.
-            InvalidParameter: Not active, the last contact, another transition running, or
-                transition_time < 0.
-            ConfigError: Welded (bilateral) contacts.
-        """
-        self._stack().remove_contact(name, transition_time, t)
-
-    def add_contact(self, name: str, transition_time: float = 0.5, t: float | None = None) -> None:
-        """Bring contact ``name`` in over ``transition_time`` [s] from t (the reverse ramp).
-
-        The contact's placement is taken where the postural reference q^d has it at t.
-
-        Raises:
-            ContactNotFound: Not a declared contact.
-            InvalidParameter: Already active, another transition running, or
-                transition_time < 0.
-            ConfigError: Welded (bilateral) contacts.
-        """
-        self._stack().add_contact(name, transition_time, t)
-
-    @property
-    def active_contacts(self) -> tuple[str, ...]:
-        """The contacts in the QP (ramping ones included)."""
-        return self.contacts
-
-    @property
-    def contact_transitions(self) -> dict[str, tuple[str, float, float]]:
-        """Scheduled or running transitions: name -> (``"add"|"remove"``, t_start, t_end)."""
-        if self._runtime is None:
-            return {}
-        return {n: (tr.kind, tr.t_start, tr.t_end) for n, tr in self._runtime.transitions.items()}
 
     def __repr__(self) -> str:
         return (

@@ -21,7 +21,7 @@ from .annotations import read_annotations
 from .mirror import mirror_joint_name, mirror_posture
 from .registry import ContactSpec, FrameSpec, read_robot_spec, robot_spec
 from .robot import ContactSurface, ElasticJoint, Robot
-from .standing import compute_standing_configuration, preload_elastic_joints
+from .standing import compute_standing_configuration, preload_elastic_joints, with_posture
 from .urdf import edit_urdf
 from .urdf_physics import check_link_inertias
 
@@ -204,7 +204,7 @@ def build_robot(
                 q_reference = np.array(model.referenceConfigurations[standing_state])
     q_reference = np.asarray(q_reference, dtype=float)
     if standing_posture:
-        q_reference = _with_posture(model, q_reference, standing_posture, set(), "standing")
+        q_reference = with_posture(model, q_reference, standing_posture, set(), "standing")
 
     lock_names = list(dict.fromkeys(locked_joints))
     lock_ids = []
@@ -303,7 +303,7 @@ def build_robot(
                 stances.append((1, mirror_posture(model, q0, kept, mirror_prefixes)))
             for stance, posture in stances:
                 order = [feet[stance], feet[1 - stance]]
-                q_one = _with_posture(model, q0, posture, elastic_names)
+                q_one = with_posture(model, q0, posture, elastic_names)
                 one_foot[order[0].name] = compute_standing_configuration(
                     model,
                     q_one,
@@ -371,29 +371,6 @@ def _add_frame(model: pin.Model, frame: FrameSpec, robot: str) -> None:
     model.addFrame(
         pin.Frame(frame.name, body.parentJoint, parent, placement, pin.FrameType.OP_FRAME)
     )
-
-
-def _with_posture(
-    model: pin.Model,
-    q: np.ndarray,
-    posture: Mapping[str, float],
-    elastic: set[str],
-    what: str = "one-foot",
-) -> np.ndarray:
-    """``q`` with the named joints set to the posture's angles [rad]."""
-    q = q.copy()
-    for joint, angle in posture.items():
-        if not model.existJointName(joint):
-            raise JointNotFound(joint, list(model.names)[1:])
-        if joint in elastic:
-            raise ConfigError(f"{what} posture names the elastic joint {joint!r}")
-        jmodel = model.joints[model.getJointId(joint)]
-        if jmodel.nq != 1:
-            raise ConfigError(f"{what} posture: joint {joint!r} has {jmodel.nq} coordinates")
-        if not np.isfinite(angle):
-            raise ConfigError(f"{what} posture: joint {joint!r} has angle {angle!r}")
-        q[jmodel.idx_q] = angle
-    return q
 
 
 def _check_swing_clearance(

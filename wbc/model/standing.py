@@ -15,7 +15,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConvergenceError
+from ..exceptions import ConfigError, ConvergenceError, JointNotFound
 from .inverse_kinematics import GaussNewtonIK
 from .robot import ContactSurface, Robot
 
@@ -187,6 +187,29 @@ def preload_elastic_joints(
     )
 
 
+def with_posture(
+    model: pin.Model,
+    q: np.ndarray,
+    posture: Mapping[str, float],
+    elastic: set[str],
+    what: str = "one-foot",
+) -> np.ndarray:
+    """``q`` with the named joints set to the posture's angles [rad]."""
+    q = q.copy()
+    for joint, angle in posture.items():
+        if not model.existJointName(joint):
+            raise JointNotFound(joint, list(model.names)[1:])
+        if joint in elastic:
+            raise ConfigError(f"{what} posture names the elastic joint {joint!r}")
+        jmodel = model.joints[model.getJointId(joint)]
+        if jmodel.nq != 1:
+            raise ConfigError(f"{what} posture: joint {joint!r} has {jmodel.nq} coordinates")
+        if not np.isfinite(angle):
+            raise ConfigError(f"{what} posture: joint {joint!r} has angle {angle!r}")
+        q[jmodel.idx_q] = angle
+    return q
+
+
 def held_posture_configuration(
     robot: Robot, contacts: Sequence[str], posture: Mapping[str, float]
 ) -> np.ndarray:
@@ -212,10 +235,8 @@ def held_posture_configuration(
         ConfigError: An elastic or multi-coordinate joint, or a non-finite angle.
         ConvergenceError: No standing configuration near that posture.
     """
-    from .loading import _with_posture
-
     elastic = {e.name for e in robot.elastic_joints}
-    q_ref = _with_posture(
+    q_ref = with_posture(
         robot.model, robot.standing_configuration(contacts), posture, elastic, "held"
     )
     feet = robot.contact_list(contacts)
