@@ -143,6 +143,7 @@ class _ContactSet:
             max_iter_in=old.hard.max_iter_in,
             time_limit=old.hard.time_limit,
         )
+        self.qp.cold_retry = caps
         self.buffers: TorqueMapBuffers = TorqueMapBuffers(robot.na, 6 * len(contacts), robot.nv)
         self.angular_map = feet_fixed_momentum_map(robot, ctrl.q_desired, contacts)[3:]
 
@@ -322,7 +323,7 @@ class RuntimeStack:
         joints = robot.actuated_q
         bad = (target[joints] < lower[joints]) | (target[joints] > upper[joints])
         if bad.any():
-            names = [robot.model.names[1 + int(i)] for i in np.flatnonzero(bad)]
+            names = [robot.actuated_joints[int(i)] for i in np.flatnonzero(bad)]
             raise InvalidParameter("q_joints", names, "outside the joint position limits")
         self._posture = (np.array(current, dtype=float), target, t_start, duration)
 

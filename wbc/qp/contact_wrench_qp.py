@@ -135,6 +135,10 @@ class ContactWrenchQP:
         caps = {"max_iter": max_iter, "max_iter_in": max_iter_in, "time_limit": time_limit}
         self.hard = ProxQPSolver(self.n, 6 + n_consistency, n_in, **caps)  # type: ignore[arg-type]
         self.soft = ProxQPSolver(self.n, n_consistency, n_in, **caps)  # type: ignore[arg-type]
+        #: Retry a failed hard solve once from a cold start before the soft problem (off by
+        #: default). Contact transitions turn it on: with a contact's f_z bounds at (or near)
+        #: [0, 0] the warm-started proxsuite sometimes reports a feasible problem infeasible.
+        self.cold_retry = False
         #: Extra cost w_i f_i² per wrench component, shape (6 n_c,), or None (the default):
         #: contact transitions use it to unload a leaving contact's tangential forces too.
         self.wrench_weights: np.ndarray | None = None
@@ -238,6 +242,9 @@ class ContactWrenchQP:
         self.last_solutions = ()
         sol = self.hard.solve(prob)
         self.last_solutions = (sol,)
+        if not sol.found and self.cold_retry:
+            sol = self.hard.solve(prob, check=False)  # the failed solve reset it: a cold start
+            self.last_solutions = (*self.last_solutions, sol)
         if sol.found:
             return WrenchSolution(OK, sol.x, sol)
         return self.solve_soft(prob)
