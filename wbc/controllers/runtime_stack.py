@@ -33,6 +33,7 @@ the compiled tick's postural reference.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -49,19 +50,49 @@ from ..exceptions import (
 )
 from ..model.centroidal import CentroidalState
 from ..qp.contact_wrench_qp import ContactWrenchQP
-from ..qp.problem import INFINITY
 from ..references.com_trajectories import MinimumJerk
 from ..tasks.feet_fixed import feet_fixed_momentum_map
 from ..tasks.frame_task import FrameTask
 
 if TYPE_CHECKING:
-    from .momentum_balance_controller import MomentumBalanceController, TorqueMapBuffers
+    from .momentum_balance_controller import MomentumBalanceController
 
 TRANSITION_KINDS = ("add", "remove")
+GRAVITY = 9.81
+"""g [m/s²] for the robot's weight m g, the scale of the normal-force bounds."""
+FREE_FACTOR = 10.0
+"""f_max of a contact that is not ramping, in robot weights (never binding; a finite bound,
+as proxsuite's infeasibility detection misfires on warm starts with 1e20 rows)."""
 UNLOAD_WEIGHT = 1.0
 """Weight w [(N·m)²/N²] of a ramping contact's wrench in the QP cost, times its unloaded
 fraction: the tangential forces and moments of a leaving contact go to zero with f_z
 instead of riding the friction pyramid's edge (where the foot slips)."""
+
+
+class TorqueMapBuffers:
+    """Work arrays of the affine torque map for one contact set (6 n_c wrench rows).
+
+    Args:
+        na: Actuated joints.
+        nc6: 6 n_c.
+        nv: Velocity size.
+        n_consistency: Rows of the passive-joint consistency E f = e (0 without elastic joints).
+    """
+
+    def __init__(self, na: int, nc6: int, nv: int, n_consistency: int = 0) -> None:
+        self.nc6 = nc6
+        self.n_consistency = n_consistency
+        self.jm = np.zeros((nc6, nv))
+        self.jmjh = np.zeros((nc6, nc6 + 1))
+        self.jt_h = np.zeros((nv, nc6 + 1))
+        self.lw = np.zeros((nc6, na))
+        self.gram = np.zeros((nc6, nc6))
+        self.gram_diag = np.arange(nc6) * (nc6 + 1)
+        self.null = np.zeros((na, na))
+        self.lam_rhs = np.zeros((nc6, nc6 + 1))
+        self.post = np.zeros((na, nc6 + 1))
+        self.post_out = np.zeros((na, nc6 + 1))
+        self.phi_t0 = np.zeros((na, nc6 + 1))
 
 
 @dataclass
@@ -71,8 +102,9 @@ class ContactTransition:
     Attributes:
         name: The contact.
         kind: ``"add"`` or ``"remove"``.
-        t_start: Start [s].
-        t_end: End [s] (t_start + transition time).
+        t_start: Start [s] (NaN until the next tick, when none was given).
+        t_end: End [s] (t_start + duration).
+        duration: The transition time [s].
         f_start: f_z [N] of a leaving contact when its ramp started (None before).
     """
 
@@ -80,6 +112,7 @@ class ContactTransition:
     kind: str
     t_start: float
     t_end: float
+    duration: float
     f_start: float | None = None
 
 
@@ -87,14 +120,15 @@ class _ContactSet:
     """The per-stance pieces of the tick: state, QP, torque-map buffers, J_G^ω."""
 
     def __init__(self, ctrl: MomentumBalanceController, contacts: tuple[str, ...], caps: bool):
-        from .momentum_balance_controller import TorqueMapBuffers
-
         robot = ctrl.robot
         self.contacts = contacts
         self.state = CentroidalState(robot, contacts)
         template = ctrl.wrench_constraints[0]
+        weight = robot.mass * GRAVITY
         constraints = [
-            dataclasses.replace(template, contact=s, max_normal_force=INFINITY if caps else None)
+            dataclasses.replace(
+                template, contact=s, max_normal_force=FREE_FACTOR * weight if caps else None
+            )
             for s in robot.contact_list(contacts)
         ]
         old = ctrl.qp
@@ -109,6 +143,7 @@ class _ContactSet:
             max_iter_in=old.hard.max_iter_in,
             time_limit=old.hard.time_limit,
         )
+        self.qp.cold_retry = caps
         self.buffers: TorqueMapBuffers = TorqueMapBuffers(robot.na, 6 * len(contacts), robot.nv)
         self.angular_map = feet_fixed_momentum_map(robot, ctrl.q_desired, contacts)[3:]
 
@@ -238,12 +273,22 @@ class RuntimeStack:
         self.tasks[task.name] = task
         self._reconfigure()
 
-    def remove_task(self, name: str) -> None:
-        """Remove the task ``name`` (a released foot it moved is held where q^d has it)."""
+    def remove_task(self, name: str, transition_time: float = 0.5) -> None:
+        """Remove the task ``name``; the directions it held return to the nominal posture.
+
+        The nominal posture restarts from the present q^d and goes back to the nominal one
+        by minimum jerk over ``transition_time`` (the null-space pull would otherwise move
+        q^d there in one step). A released foot the task moved is held where q^d has it.
+        """
         if name not in self.tasks:
             raise ChoiceError("task", str(name), self.tasks)
+        duration = require_positive("transition_time", transition_time, allow_zero=True)
+        ref = self.ctrl._posture_reference
         del self.tasks[name]
         self._reconfigure()
+        if ref is not None and duration > 0.0:
+            final = ref.q_nominal if self._posture is None else self._posture[1]
+            self._posture = (ref.q.copy(), np.array(final, dtype=float), -math.inf, duration)
 
     def set_posture(
         self,
@@ -256,7 +301,10 @@ class RuntimeStack:
         robot, model = self.robot, self.robot.model
         duration = require_positive("duration", duration, allow_zero=True)
         t_start = self._start_time(t)
-        current = self._nominal_at(t_start) if self._posture is not None else ref.q_nominal
+        if math.isnan(t_start):
+            t_start = -math.inf  # the next tick's time (set by that tick)
+        moving = self._posture is not None and t_start != -math.inf
+        current = self._nominal_at(t_start) if moving else ref.q_nominal
         target = np.array(current, dtype=float)
         if isinstance(q_joints, dict):
             for joint, angle in q_joints.items():
@@ -293,11 +341,10 @@ class RuntimeStack:
         return np.asarray(pin.interpolate(self.robot.model, q_from, q_to, s))
 
     # ------------------------------------------------------------ contacts
-    def _start_time(self, t: float | None) -> float:
-        if t is not None:
-            return require_number("t", t)
-        last = self.ctrl._t_last
-        return 0.0 if last is None else last
+    @staticmethod
+    def _start_time(t: float | None) -> float:
+        """The start time given, or NaN: the next tick's time (set by that tick)."""
+        return math.nan if t is None else require_number("t", t)
 
     def _check_transition(self, name: str, transition_time: float) -> float:
         self.robot.contact(name)  # ContactNotFound for an undeclared contact
@@ -319,7 +366,7 @@ class RuntimeStack:
         if len(self.ctrl.contacts) < 2:
             raise InvalidParameter("contact", name, "the last contact cannot leave")
         t0 = self._start_time(t)
-        self.transitions[name] = ContactTransition(name, "remove", t0, t0 + duration)
+        self.transitions[name] = ContactTransition(name, "remove", t0, t0 + duration, duration)
 
     def add_contact(self, name: str, transition_time: float, t: float | None) -> None:
         """Schedule the arrival of a declared contact (module docstring)."""
@@ -327,13 +374,15 @@ class RuntimeStack:
         if name in self.ctrl.contacts:
             raise InvalidParameter("contact", name, "already active")
         t0 = self._start_time(t)
-        self.transitions[name] = ContactTransition(name, "add", t0, t0 + duration)
+        self.transitions[name] = ContactTransition(name, "add", t0, t0 + duration, duration)
 
     def _advance_schedule(self, t: float) -> None:
         """Apply the set changes due at t (arrivals at their start, removals at their end)."""
         ctrl = self.ctrl
         ref = ctrl._posture_reference
         for tr in list(self.transitions.values()):
+            if math.isnan(tr.t_start):
+                tr.t_start, tr.t_end = t, t + tr.duration
             if t < tr.t_start:
                 continue
             active = set(ctrl.contacts)
@@ -365,7 +414,7 @@ class RuntimeStack:
             k = contacts.index(name)
             rotation = state.contact_rotations[here.index(name)]
             return float((rotation.T @ f[6 * k : 6 * k + 3])[2])
-        return self.robot.mass * 9.81
+        return self.robot.mass * GRAVITY
 
     def _phase(self, t: float) -> tuple[dict[str, tuple[float, float]], tuple[str, float] | None]:
         """Normal-force bounds per ramping contact, and (contact, weight of "without")."""
@@ -394,7 +443,7 @@ class RuntimeStack:
                 self._unload[tr.name] = 1.0
             else:
                 self._unload[tr.name] = 1.0 - s
-                f_top = self.robot.mass * 9.81
+                f_top = self.robot.mass * GRAVITY
                 bounds[tr.name] = (s * self._f_min, max(s * f_top, s * self._f_min))
         return bounds, blend
 
@@ -414,7 +463,10 @@ class RuntimeStack:
         cs.state.update(q, v)
         for tr in self.transitions.values():
             if tr.kind == "remove" and tr.f_start is None and t >= tr.t_start:
-                tr.f_start = max(self._normal_force(tr.name, cs.state), self._f_min)
+                # a slack of f_min above the present f_z: the bound becomes active a few
+                # ticks later, not at once (a degenerate start that proxsuite's warm start
+                # misreads as infeasible)
+                tr.f_start = max(self._normal_force(tr.name, cs.state), 0.0) + self._f_min
         bounds, blend = self._phase(t)
         without: _ContactSet | None = None
         if blend is not None:
@@ -426,6 +478,8 @@ class RuntimeStack:
             ctrl.momentum_task.angular_map = cs.angular_map
         ref = ctrl._posture_reference
         if ref is not None and self._posture is not None:
+            if self._posture[2] == -math.inf:
+                self._posture = (*self._posture[:2], t, self._posture[3])
             ref.set_nominal(self._nominal_at(t))
             if t >= self._posture[2] + self._posture[3]:
                 self._posture = None
@@ -444,7 +498,8 @@ class RuntimeStack:
         if bounds and not ctrl.welded:
             weights = np.zeros(6 * len(contacts))
             for k, name in enumerate(contacts):
-                f_min, f_max = bounds.get(name, (self._f_min, INFINITY))
+                f_free = FREE_FACTOR * self.robot.mass * GRAVITY
+                f_min, f_max = bounds.get(name, (self._f_min, f_free))
                 cs.qp.set_normal_force_bounds(k, f_min, f_max)
                 if name in bounds:
                     # f_x, f_y, τ_z, LOCAL_WORLD_ALIGNED (the soles are about level)
@@ -454,3 +509,124 @@ class RuntimeStack:
         return ctrl._finish_tick(
             phi, t0, consistency, cs.state, hdot_star, x_d, q, (start, t_dynamics, t_assembly)
         )
+
+
+class RuntimeChanges:
+    """The run-time API of :class:`~wbc.controllers.MomentumBalanceController` (a mixin).
+
+    Every method delegates to the controller's :class:`RuntimeStack`, made at the first call.
+    """
+
+    _runtime: RuntimeStack | None
+    _posture_reference: Any
+    law: str
+    contacts: tuple[str, ...]
+
+    # ------------------------------------------------- run-time tasks and contacts
+    def _stack(self, what: str | None = None) -> RuntimeStack:
+        """The run-time stack, made at the first change (the tick becomes Python's)."""
+        if what is not None and self._posture_reference is None:
+            raise ConfigError(
+                f"{what} shapes the default law's postural reference; this controller's law "
+                f"is {self.law!r}"
+            )
+        if self._runtime is None:
+            self._runtime = RuntimeStack(self)  # type: ignore[arg-type]
+        return self._runtime
+
+    def add_task(self, task: FrameTask, weight: float = 1.0, priority: int = 1) -> None:
+        """Add a frame task to the reference's kinematic stack, while running.
+
+        Its reference starts where q^d has the frame, at rest, and then follows the task's
+        target through the task's PD filter (:mod:`wbc.tasks.frame_task`).
+
+        Args:
+            task: The task; its target must be set.
+            weight: Row scale within its priority level (> 0).
+            priority: Level (0: with the feet and the CoM; larger: in their null space).
+
+        Raises:
+            ConfigError: The target was never set, or the law is not ``default``.
+            InvalidParameter: A task of that name exists, or a bad weight or priority.
+        """
+        self._stack("a frame task").add_task(task, weight, priority)
+
+    def remove_task(self, name: str, transition_time: float = 0.5) -> None:
+        """Remove the task ``name``, continuously.
+
+        The directions it held go back to the nominal posture by minimum jerk over
+        ``transition_time`` [s] (0: in one tick); a released foot is held where q^d has it.
+
+        Raises:
+            ChoiceError: No task of that name.
+            InvalidParameter: transition_time < 0.
+        """
+        self._stack("a frame task").remove_task(name, transition_time)
+
+    @property
+    def tasks(self) -> dict[str, FrameTask]:
+        """The frame tasks added at run time, name -> task (a new dict)."""
+        return {} if self._runtime is None else dict(self._runtime.tasks)
+
+    def set_posture(
+        self,
+        q_joints: dict[str, float] | np.ndarray,
+        duration: float = 0.0,
+        t: float | None = None,
+    ) -> None:
+        """Move the nominal posture of the ``default`` law's reference, by minimum jerk.
+
+        Args:
+            q_joints: Joint name -> angle [rad] (other joints unchanged), or the actuated
+                joints' angles in model order, shape (na,).
+            duration: Duration of the minimum-jerk motion [s] (0: at once, a step).
+            t: Start [s] (None: the last tick's time).
+
+        Raises:
+            JointNotFound: Unknown joint.
+            InvalidParameter: Wrong size, non-finite, outside the joint limits, or duration < 0.
+            ConfigError: The law is not ``default``.
+        """
+        self._stack("set_posture").set_posture(q_joints, duration, t)
+
+    def remove_contact(
+        self, name: str, transition_time: float = 0.5, t: float | None = None
+    ) -> None:
+        """Let contact ``name`` leave over ``transition_time`` [s] from t (torques continuous).
+
+        First half: its normal-force bounds ramp to zero (CoP and friction rows kept); second
+        half: the torque map blends to the one without it; then it leaves the QP. 0: the
+        abrupt switch. See :mod:`wbc.controllers.runtime_stack`.
+
+        Raises:
+            ContactNotFound: Not a declared contact.
+            InvalidParameter: Not active, the last contact, another transition running, or
+                transition_time < 0.
+            ConfigError: Welded (bilateral) contacts.
+        """
+        self._stack().remove_contact(name, transition_time, t)
+
+    def add_contact(self, name: str, transition_time: float = 0.5, t: float | None = None) -> None:
+        """Bring contact ``name`` in over ``transition_time`` [s] from t (the reverse ramp).
+
+        The contact's placement is taken where the postural reference q^d has it at t.
+
+        Raises:
+            ContactNotFound: Not a declared contact.
+            InvalidParameter: Already active, another transition running, or
+                transition_time < 0.
+            ConfigError: Welded (bilateral) contacts.
+        """
+        self._stack().add_contact(name, transition_time, t)
+
+    @property
+    def active_contacts(self) -> tuple[str, ...]:
+        """The contacts in the QP (ramping ones included)."""
+        return self.contacts
+
+    @property
+    def contact_transitions(self) -> dict[str, tuple[str, float, float]]:
+        """Scheduled or running transitions: name -> (``"add"|"remove"``, t_start, t_end)."""
+        if self._runtime is None:
+            return {}
+        return {n: (tr.kind, tr.t_start, tr.t_end) for n, tr in self._runtime.transitions.items()}
