@@ -49,7 +49,7 @@ class FakeController:
         self.tasks[task.name] = task
         self.calls.append(("add_task", task.name))
 
-    def remove_task(self, name):
+    def remove_task(self, name, transition_time=0.5):
         del self.tasks[name]
         self.calls.append(("remove_task", name))
 

@@ -456,9 +456,9 @@ class YogaBehavior:
             self._swing_ref = SwingReference(MinimumJerkPlacement(here, here, t, 1.0))
         self._contact(t, "add", swing)
 
-    def _stop_swing(self) -> None:
+    def _stop_swing(self, transition_time: float) -> None:
         if SWING_TASK in self.controller.tasks:
-            self.controller.remove_task(SWING_TASK)
+            self.controller.remove_task(SWING_TASK, transition_time=transition_time)
         self._swing_ref = None
 
     def _track_swing(self, t: float) -> None:
@@ -523,7 +523,12 @@ class YogaBehavior:
         self._move_swing(t, self._lifted_foot, self.spec.lift_duration)
 
     def _back_to_start(self, t: float) -> None:
-        self._stop_swing()
+        """CoM and posture back to the start; the swing task leaves (the foot is a contact).
+
+        The posture is set first: removing the task restarts the nominal posture from q^d
+        towards the one set, over the same duration.
+        """
         self._leg_target = {}
         self._move_com(t, self._com_home)
         self.controller.set_posture(dict(self._home), duration=self.spec.com_duration, t=t)
+        self._stop_swing(self.spec.com_duration)
