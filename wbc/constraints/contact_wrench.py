@@ -9,6 +9,7 @@ import numpy as np
 
 from ..exceptions import InvalidParameter
 from ..model.robot import ContactSurface
+from ..qp.problem import INFINITY
 from .records import Inequality
 
 
@@ -35,6 +36,8 @@ class ContactWrenchConstraint:
       cannot produce: with the CoP near an edge, the tangential force and the torsion each
       within their rows, the corners slip (a foot unloading under a CoM moved over the other
       sole slid 3 cm).
+    * with ``max_normal_force`` set, a last row f_z ≤ f_max (the bound contact transitions
+      ramp: the friction and CoP rows scale with f_z, so f_max = 0 forces the wrench to 0).
 
     Attributes:
         contact: The contact surface.
@@ -45,6 +48,7 @@ class ContactWrenchConstraint:
         cop_margin: Margin m inside the sole rectangle [m].
         corner_torsion: Add the eight rows coupling torsion, tangential force and CoP (the
             balancing controller does).
+        max_normal_force: f_max [N] of the optional last row, or None for no such row.
     """
 
     contact: ContactSurface
@@ -52,6 +56,7 @@ class ContactWrenchConstraint:
     min_normal_force: float = 10.0
     cop_margin: float = 0.005
     corner_torsion: bool = False
+    max_normal_force: float | None = None
     G_local: np.ndarray = field(init=False, repr=False, compare=False)
     upper: np.ndarray = field(init=False, repr=False, compare=False)
 
@@ -60,6 +65,9 @@ class ContactWrenchConstraint:
             raise InvalidParameter("facets", self.facets, "must be an integer >= 4")
         if not (math.isfinite(self.min_normal_force) and self.min_normal_force >= 0):
             raise InvalidParameter("min_normal_force", self.min_normal_force, "must be >= 0 [N]")
+        f_max = self.max_normal_force
+        if f_max is not None and not (f_max >= 0 and not math.isnan(f_max)):
+            raise InvalidParameter("max_normal_force", f_max, "must be >= 0 [N] (inf: none)")
         (x0, x1), (y0, y1) = self.contact.x_range, self.contact.y_range
         m = self.cop_margin
         if not (math.isfinite(m) and m >= 0 and x0 + m < x1 - m and y0 + m < y1 - m):
@@ -75,7 +83,14 @@ class ContactWrenchConstraint:
     @property
     def n_rows(self) -> int:
         """Number of inequality rows."""
-        return 1 + self.facets + 4 + 2 + (8 if self.corner_torsion else 0)
+        return (
+            1
+            + self.facets
+            + 4
+            + 2
+            + (8 if self.corner_torsion else 0)
+            + (self.max_normal_force is not None)
+        )
 
     def local(self) -> Inequality:
         """The constraint in the contact frame: G (n_rows, 6) w_local ≤ h (n_rows,)."""
@@ -101,6 +116,9 @@ class ContactWrenchConstraint:
         if self.corner_torsion:
             rows += self._corner_torsion_rows(mu_in)
             h += [0.0] * 8
+        if self.max_normal_force is not None:
+            rows.append([0, 0, 1, 0, 0, 0])
+            h.append(min(self.max_normal_force, INFINITY))
         return Inequality(np.array(rows, dtype=float), np.array(h), name=f"{c.name} wrench")
 
     def _corner_torsion_rows(self, mu: float) -> list[list[float]]:
