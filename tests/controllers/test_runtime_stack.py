@@ -5,7 +5,7 @@ CoM over the left sole, so that the right foot can leave): the largest per-tick 
 max_j |τ_j(t) − τ_j(t − dt)| within a transition. The ramp changes the leaving foot's force
 by 2 f_z dt / T per tick (f_z ≈ 78 N here), so the jump must scale like 1/T: jump · T is
 compared between two transition times. The abrupt switch (T = 0) changes that force by f_z in
-one tick: its jump must exceed the ramp's by a wide factor (≥ 20 for a removal, 55× measured
+one tick: its jump must exceed the ramp's by a wide factor (≥ 20 for a removal, 53× measured
 at T = 0.2 s; ≥ 10 for an arrival, whose bound ramps by m g: 17× measured).
 """
 

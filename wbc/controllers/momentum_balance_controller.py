@@ -564,6 +564,7 @@ class MomentumBalanceController(RuntimeChanges):
         phi_t0 = np.matmul(lam_pinv, lam_rhs, out=buf.phi_t0)
         phi_t0 += np.matmul(null, post, out=buf.post_out)
         phi, t0 = phi_t0[:, :nc6], phi_t0[:, nc6]
+        buf.lam_pinv = lam_pinv
         return phi, t0, consistency
 
     def _compute_kernel(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:

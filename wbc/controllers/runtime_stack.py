@@ -63,6 +63,10 @@ GRAVITY = 9.81
 FREE_FACTOR = 10.0
 """f_max of a contact that is not ramping, in robot weights (never binding; a finite bound,
 as proxsuite's infeasibility detection misfires on warm starts with 1e20 rows)."""
+HOLD_KP = 400.0
+"""K_p [1/s²] of the hold of a ramping contact's sole (see RuntimeStack._foot_hold)."""
+HOLD_KD = 40.0
+"""K_d [1/s] of that hold (critically damped: 2 √K_p)."""
 UNLOAD_WEIGHT = 1.0
 """Weight w [(N·m)²/N²] of a ramping contact's wrench in the QP cost, times its unloaded
 fraction: the tangential forces and moments of a leaving contact go to zero with f_z
@@ -93,6 +97,8 @@ class TorqueMapBuffers:
         self.post = np.zeros((na, nc6 + 1))
         self.post_out = np.zeros((na, nc6 + 1))
         self.phi_t0 = np.zeros((na, nc6 + 1))
+        #: Λ⁺ of the last torque map, shape (na, 6 n_c)
+        self.lam_pinv = np.zeros((na, nc6))
 
 
 @dataclass
@@ -188,6 +194,7 @@ class RuntimeStack:
         self._posture: tuple[np.ndarray, np.ndarray, float, float] | None = None
         self._f_min = float(ctrl.wrench_constraints[0].min_normal_force)
         self._unload: dict[str, float] = {}
+        self._holds: dict[str, pin.SE3] = {}  # sole placements held during a transition
         self._switch_from_kernel()
 
     # -------------------------------------------------------------- set-up
@@ -398,6 +405,7 @@ class RuntimeStack:
                     self._released.append(tr.name)
                     self._reconfigure()
                 del self.transitions[tr.name]
+                self._holds.pop(tr.name, None)
 
     def _normal_force(self, name: str, state: CentroidalState) -> float:
         """f_z [N] of contact ``name`` at the last tick, contact frame of ``state``.
@@ -444,6 +452,31 @@ class RuntimeStack:
                 bounds[tr.name] = (s * self._f_min, max(s * f_top, s * self._f_min))
         return bounds, blend
 
+    def _foot_hold(
+        self, cs: _ContactSet, contacts: tuple[str, ...], bounds: dict[str, tuple[float, float]]
+    ) -> np.ndarray:
+        """Λ⁺ a* for the ramping contacts: a PD on their motion, shape (na,) [N·m].
+
+        The torque map holds a contact at zero acceleration, J v̇ = 0, which leaves a velocity
+        it picked up (a sole slipping as its load falls) uncorrected. For a ramping contact
+        the map asks J v̇ = a* = −K_d J ν − K_p (x ⊖ x_0) instead (x_0 its placement when
+        the transition started), zero while it sticks.
+        """
+        a_star = np.zeros(6 * len(contacts))
+        state = cs.state
+        for k, name in enumerate(contacts):
+            if name not in bounds:
+                continue
+            hold = self._holds.get(name)
+            placement = pin.SE3(state.contact_rotations[k], state.contact_positions[k])
+            if hold is None:
+                hold = self._holds[name] = placement
+            err = FrameTask.placement_error(placement, hold)
+            rows = slice(6 * k, 6 * k + 6)
+            velocity = state.J[rows] @ state.v
+            a_star[rows] = -HOLD_KD * velocity - HOLD_KP * err
+        return cs.buffers.lam_pinv @ a_star
+
     # ---------------------------------------------------------------- tick
     def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The controller's tick with the run-time stack (see the module docstring)."""
@@ -483,6 +516,8 @@ class RuntimeStack:
         t_dynamics = time.perf_counter()
         x_d, hdot_star = ctrl._momentum_rate_desired(cs.state, t)
         phi, t0, consistency = ctrl._torque_map(cs.state, q, v, cs.buffers)
+        if bounds:
+            t0 = t0 + self._foot_hold(cs, contacts, bounds)
         if blend is not None and without is not None:
             s = blend[1]
             phi_w, t0_w, _ = ctrl._torque_map(without.state, q, v, without.buffers)
@@ -500,7 +535,9 @@ class RuntimeStack:
                 cs.qp.set_normal_force_bounds(k, f_min, f_max)
                 if name in bounds:
                     # f_x, f_y, τ_z, LOCAL_WORLD_ALIGNED (the soles are about level)
-                    weights[[6 * k, 6 * k + 1, 6 * k + 5]] = UNLOAD_WEIGHT * self._unload[name]
+                    weights[[6 * k, 6 * k + 1, 6 * k + 3, 6 * k + 4, 6 * k + 5]] = (
+                        UNLOAD_WEIGHT * self._unload[name]
+                    )
             cs.qp.wrench_weights = weights
         t_assembly = time.perf_counter()
         return ctrl._finish_tick(
