@@ -51,6 +51,9 @@ def _remove_then_add(robot: wbc.Robot, q0: np.ndarray, duration: float) -> dict[
     taus: list[np.ndarray] = []
     statuses: Counter[str] = Counter()
     contacts: list[tuple[str, ...]] = []
+    soles: list[np.ndarray] = []
+    data = robot.model.createData()
+    right = robot.frame_id("r_sole")
 
     def run(n: int) -> None:
         for _ in range(n):
@@ -59,6 +62,8 @@ def _remove_then_add(robot: wbc.Robot, q0: np.ndarray, duration: float) -> dict[
             taus.append(tau.copy())
             statuses[ctrl.status.qp_status] += 1
             contacts.append(ctrl.status.active_contacts)
+            pin.framesForwardKinematics(robot.model, data, sim.q)
+            soles.append(data.oMf[right].translation.copy())
 
     run(100)
     ctrl.remove_contact("r_sole", transition_time=duration)
@@ -77,6 +82,8 @@ def _remove_then_add(robot: wbc.Robot, q0: np.ndarray, duration: float) -> dict[
         "left_alone": left_alone,
         "final": ctrl.active_contacts,
         "contacts": contacts,
+        # how far the right sole moved on the ground while it was unloaded and released
+        "slip": float(np.abs(np.array(soles[: 100 + n]) - soles[99])[:, :2].max()),
     }
 
 
@@ -112,6 +119,17 @@ def test_torques_stay_continuous_through_a_remove_and_an_add(
         assert float(abrupt[kind]) > factor * jump_fast, (kind, abrupt[kind], jump_fast)  # type: ignore[arg-type]
         # and the ramp stays far above the steady tick-to-tick change (it is measured)
         assert jump_slow > 10 * float(slow["steady"])  # type: ignore[arg-type]
+
+
+def test_leaving_sole_does_not_slip(runs: dict[float, dict[str, object]]) -> None:
+    """The sole's PD hold in the map (and the tangential penalty) keep it in place.
+
+    Without them the sole slid 3 cm and yawed 0.2 rad as its load fell (T = 0.5 s); with
+    them 2.4 mm measured. The bound is the issue's stance-slip limit scaled to a foot that
+    is leaving, 5 mm.
+    """
+    for duration in (0.2, 0.4):
+        assert float(runs[duration]["slip"]) < 5e-3  # type: ignore[arg-type]
 
 
 def test_bad_contact_input_raises(icub: wbc.Robot) -> None:
