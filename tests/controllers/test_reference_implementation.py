@@ -28,6 +28,10 @@ States are recorded along closed-loop runs (simulator, CoM sinusoid). Compared o
    2ε = 2e-5 along some wrench directions): we measured ≤ 1.5e-10 on these runs, but up to
    5e-8 on a run that drifts towards divergence (large, fast-changing wrenches). Checks 1 and
    2 (≈ 1e-13 measured) are the ones that do not depend on the solver's tolerance.
+
+Across OpenBLAS's Haswell and Sandybridge kernels and proxsuite's AVX2 and SSE2 builds the
+worst ratios to these tolerances stayed put (two feet, default and classical laws, 500 ticks):
+check 1 6e-4, check 2 6e-4, check 3 0.076, the postural reference 0.07–0.09.
 """
 
 from __future__ import annotations
@@ -44,6 +48,7 @@ from wbc.controllers import momentum_balance
 from wbc.model.elastic import SeriesElastic
 from wbc.references import Sinusoid
 from wbc.simulation.simulator import Simulator
+from wbc.tasks.posture_reference import POSTURE_GAIN
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 PINV_DAMPING = 1e-10  # λ² of the damped inverses (module docstring of the controller)
@@ -51,17 +56,12 @@ BASE_DAMPING = 1e-6  # λ of the feet-fixed base velocity map (wbc.tasks.feet_fi
 MAP_TOLERANCE = 1e-9  # affine map and QP data, relative
 QP_TOLERANCE = 1e-9  # torques with the QP solved independently, relative
 DT = 1e-3  # the simulator's time step [s]
-POSTURE_Q_TOLERANCE = 1e-10
+POSTURE_Q_TOLERANCE = 1e-12
 """On q^d [rad]. The reference is iterated (one Gauss–Newton step per tick, warm-started), so
-each tick adds the round-off of one step, ≈ κ(J Jᵀ) ε ≈ 1e4 × 2.2e-16 ≈ 2e-12 rad, and the
-contraction of the warm-started iteration keeps the sum bounded. Measured after 500 ticks:
-3e-14 rad when both sides run the same inline Pinocchio templates, 1.0e-12 rad when the
-compiled tick links Pinocchio's precompiled algorithms (libpinocchio_default, other
-instruction selection): the tolerance keeps two orders above that, while a wrong term or sign
-in the reference moves q^d by ≥ 1e-6 rad within a few ticks. Its rates are finite differences
-over dt, ν^d to tolerance/dt and ν̇^d to tolerance/dt² (≈ 1e-7 rad/s² measured): the second
-difference turns round-off in q^d into ≈ 1e-9 of the torques, so the tick is compared at the
-controller's own (q^d, ν^d, ν̇^d)."""
+round-off accumulates along the run: two implementations differ by ≈ 3e-14 rad after 500
+ticks. Its rates are finite differences over dt, ν^d to tolerance/dt and ν̇^d to tolerance/dt²
+(≈ 1e-7 rad/s² measured): the second difference turns round-off in q^d into ≈ 1e-9 of the
+torques, so the tick is compared at the controller's own (q^d, ν^d, ν̇^d)."""
 ONE, TWO = ("l_sole",), ("l_sole", "r_sole")
 
 
@@ -163,7 +163,9 @@ class PlainPostureReference:
             rows.append(pin.jacobianCenterOfMass(model, data, self.q))
             jac = np.vstack(rows)[:, self.free]
             e = np.concatenate(err)
-            pull = pin.difference(model, self.q, self.q_nominal)[self.free]
+            # the pull toward the nominal posture, with its gain α (plain Gauss–Newton flips
+            # past a 3.4 cm CoM offset on two feet: wbc.tasks.posture_reference.POSTURE_GAIN)
+            pull = POSTURE_GAIN * pin.difference(model, self.q, self.q_nominal)[self.free]
             gram = jac @ jac.T + 1e-12 * np.eye(jac.shape[0])
             dq = np.zeros(self.robot.nv)
             dq[self.free] = pull + jac.T @ np.linalg.solve(gram, -e - jac @ pull)

@@ -58,7 +58,7 @@ from ..references.com_trajectories import ComReference, Constant
 from ..tasks.momentum_task import MomentumTask
 from ..tasks.posture_reference import GN_CONVERGED, GN_DAMPING, ComConsistentPosture
 from ..tasks.posture_task import PostureTask
-from .gains import BalanceGains, MomentumGains, resolve_gains
+from .gains import BalanceGains, MomentumGains, resolve_gains, with_stiffness_floor
 from .runtime_stack import RuntimeChanges, RuntimeStack, TorqueMapBuffers
 
 LAWS = ("default", "classical", "lemma2")
@@ -136,6 +136,9 @@ class MomentumBalanceController(RuntimeChanges):
         qp_time_limit: Wall-clock cap of each QP solve [s] (None: none, the default, so runs
             are reproducible; the iteration cap bounds the cost). Applies to the Python
             solves (with the compiled tick: the soft fallback).
+        posture_stiffness_floor: k_min [N·m/rad]: every joint's postural stiffness at q^d is
+            at least k_min (:func:`wbc.controllers.gains.with_stiffness_floor`; M̄-weighted
+            laws only). 0, the default: the preset's gains.
     """
 
     def __init__(
@@ -156,6 +159,7 @@ class MomentumBalanceController(RuntimeChanges):
         backend: str = "auto",
         qp_max_iter: int = 300,
         qp_time_limit: float | None = None,
+        posture_stiffness_floor: float = 0.0,
     ) -> None:
         if law not in LAWS:
             raise ChoiceError("law", law, LAWS)
@@ -182,6 +186,16 @@ class MomentumBalanceController(RuntimeChanges):
             )
         self.momentum_gains = momentum
         self.state = CentroidalState(robot, contacts)
+        if posture_stiffness_floor != 0 and law == "classical":
+            raise InvalidParameter(
+                "posture_stiffness_floor",
+                posture_stiffness_floor,
+                "only for the M̄-weighted posture (lemma2, default)",
+            )
+        if posture_stiffness_floor != 0:
+            self.state.update(q_desired, np.zeros(robot.nv))
+            m_bar = np.diag(self.state.block_diagonal()[0])[robot.actuated_v - robot.n_base]
+            self.gains = with_stiffness_floor(self.gains, m_bar, posture_stiffness_floor)
         self.momentum_task = MomentumTask(
             robot,
             momentum.kp,
@@ -214,8 +228,14 @@ class MomentumBalanceController(RuntimeChanges):
             "classical" if law == "classical" else "lemma2",
         )
         wrench_constraints = [
+            # corner_torsion: only wrenches that four corner forces can produce (a foot
+            # unloading with its CoP near an edge slid otherwise)
             ContactWrenchConstraint(
-                s, facets=facets, min_normal_force=min_normal_force, cop_margin=cop_margin
+                s,
+                facets=facets,
+                min_normal_force=min_normal_force,
+                cop_margin=cop_margin,
+                corner_torsion=True,
             )
             for s in surfaces
         ]
@@ -313,7 +333,9 @@ class MomentumBalanceController(RuntimeChanges):
         kernel = module.MomentumBalanceKernel(
             robot.model, frame_ids, module.Law.names[self.law], self.welded
         )
-        kernel.set_numerics(PINV_DAMPING, INFINITY, GN_DAMPING, GN_CONVERGED)
+        ref = self._posture_reference
+        alpha = 1.0 if ref is None else ref.solver.posture_gain
+        kernel.set_numerics(PINV_DAMPING, INFINITY, GN_DAMPING, GN_CONVERGED, alpha)
         self._codes = module.Code  # the compiled tick's result codes (defined in its C++)
         kernel.set_momentum_gains(np.asarray(self.momentum_task.kp, float), np.asarray(ki, float))
         kernel.set_posture_gains(self.posture_task.kp, np.asarray(posture_kd, float))

@@ -285,7 +285,8 @@ class RuntimeStack:
 
         The nominal posture restarts from the present q^d and goes back to the nominal one
         by minimum jerk over ``transition_time`` (the null-space pull would otherwise move
-        q^d there in one step). A released foot the task moved is held where q^d has it.
+        q^d there within ≈ 1/α ticks, α the reference's posture gain). A released foot the
+        task moved is held where q^d has it.
         """
         if name not in self.tasks:
             raise ChoiceError("task", str(name), self.tasks)

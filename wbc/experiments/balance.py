@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..controllers.com_offset_observer import ComOffsetObserver
 from ..controllers.gains import BalanceGains, resolve_gains
 from ..controllers.momentum_balance_controller import LAWS, momentum_balance
 from ..controllers.series_elastic import SeriesElasticController
@@ -132,6 +133,10 @@ class BalanceSpec:
         ft_torque_bias: The same for torques [N·m].
         delay_ticks: Control periods between measuring and actuating.
         error_seed: Seed of the random model errors, gain factors, noise and biases.
+        observer: Correct the controller by the feet's measured wrenches
+            (:class:`wbc.controllers.ComOffsetObserver`; off by default: today's runs).
+        posture_stiffness_floor: Every joint's postural stiffness at least this [N·m/rad]
+            (``momentum_balance(posture_stiffness_floor=...)``; 0: the preset's).
     """
 
     robot: str = "icub"
@@ -177,6 +182,8 @@ class BalanceSpec:
     ft_torque_bias: float = 0.0
     delay_ticks: int = 0
     error_seed: int = 0
+    observer: bool = False
+    posture_stiffness_floor: float = 0.0
 
     def __post_init__(self) -> None:
         """Check every field (types, ranges); lists of numbers become tuples.
@@ -207,6 +214,8 @@ class BalanceSpec:
         object.__setattr__(self, "body_com_offsets", check_body_com_offsets(self.body_com_offsets))
         for name in ("delay_ticks", "error_seed"):
             require_integer(name, getattr(self, name), low=0)
+        if not isinstance(self.observer, bool):
+            raise InvalidParameter("observer", self.observer, "must be true or false")
         if not 0.0 <= require_number("mass_spread", self.mass_spread) < 1.0:
             raise InvalidParameter("mass_spread", self.mass_spread, "must be in [0, 1)")
         for name in ("push_force", "com_error"):
@@ -227,6 +236,7 @@ class BalanceSpec:
             ("noise_v", 0.0, False),
             ("momentum_gain_scale", 0.0, True),
             ("posture_gain_scale", 0.0, True),
+            ("posture_stiffness_floor", 0.0, False),
             *((name, 0.0, False) for name in HARDWARE_FIELDS),
         ):
             value = require_number(name, getattr(self, name))
@@ -477,6 +487,7 @@ def run_balance(
         gains=gains_for(spec, believed, contacts),
         com_reference=reference,
         welded=welded,
+        posture_stiffness_floor=spec.posture_stiffness_floor,
     )
     if steered:
         controller = SeriesElasticController(robot, controller)
@@ -493,6 +504,11 @@ def run_balance(
     )
     if spec.seed is not None:
         sim.reset(seed=spec.seed)
+    if spec.observer:  # the feet's F/T sensors, through the measurement model
+        rows = [sim.contact_names.index(c) for c in contacts]
+        inner = controller.controller if steered else controller
+        observed = ComOffsetObserver(inner, lambda: sim.measure().wrenches[rows])
+        controller = SeriesElasticController(robot, observed) if steered else observed
     if any(spec.push_force):
         sim.add_push(
             spec.push_frame, spec.push_force, start=spec.push_start, duration=spec.push_duration
