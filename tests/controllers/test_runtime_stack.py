@@ -5,7 +5,7 @@ CoM over the left sole, so that the right foot can leave): the largest per-tick 
 max_j |τ_j(t) − τ_j(t − dt)| within a transition. The ramp changes the leaving foot's force
 by 2 f_z dt / T per tick (f_z ≈ 78 N here), so the jump must scale like 1/T: jump · T is
 compared between two transition times. The abrupt switch (T = 0) changes that force by f_z in
-one tick: its jump must exceed the ramp's by a wide factor (≥ 20 for a removal, 53× measured
+one tick: its jump must exceed the ramp's by a wide factor (≥ 20 for a removal, 56× measured
 at T = 0.2 s; ≥ 10 for an arrival, whose bound ramps by m g: 17× measured).
 """
 
@@ -124,9 +124,9 @@ def test_torques_stay_continuous_through_a_remove_and_an_add(
 def test_leaving_sole_does_not_slip(runs: dict[float, dict[str, object]]) -> None:
     """The sole's PD hold in the map (and the tangential penalty) keep it in place.
 
-    Without them the sole slid 3 cm and yawed 0.2 rad as its load fell (T = 0.5 s); with
-    them 2.4 mm measured. The bound is the issue's stance-slip limit scaled to a foot that
-    is leaving, 5 mm.
+    Without them (and without the corner-torsion rows) the sole slid 3 cm and yawed 0.2 rad
+    as its load fell (T = 0.5 s); with the PD hold alone 2.4 mm, with both < 1e-8 m
+    measured. The bound is the issue's stance-slip limit scaled to a leaving foot, 5 mm.
     """
     for duration in (0.2, 0.4):
         assert float(runs[duration]["slip"]) < 5e-3  # type: ignore[arg-type]
