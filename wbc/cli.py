@@ -376,6 +376,10 @@ def _cmd_stability(args: argparse.Namespace) -> int:
     _check_outputs(args, "json", "plot")
     offsets = args.com_offsets or ([args.com_offset] if args.com_offset is not None else None)
     if offsets is not None:
+        if args.posture:
+            raise InvalidParameter(
+                "--posture", args.posture, "give either --posture or --com-offset(s)"
+            )
         return _cmd_stability_offsets(args, offsets)
     robot = _load(args)
     contacts = robot.contact_set(args.contacts)

@@ -35,7 +35,7 @@ class ContactWrenchConstraint:
       (eight rows). Without them the separate rows accept wrenches that four point contacts
       cannot produce: with the CoP near an edge, the tangential force and the torsion each
       within their rows, the corners slip (a foot unloading under a CoM moved over the other
-      sole slid 3 cm).
+      sole slid 3 cm);
     * with ``max_normal_force`` set, a last row f_z ≤ f_max (the bound contact transitions
       ramp: the friction and CoP rows scale with f_z, so f_max = 0 forces the wrench to 0).
 

@@ -129,6 +129,7 @@ class ComConsistentPosture:
             self.solver.q_posture,
             self.robot.elastic_v,
             damping=GN_DAMPING,
+            posture_gain=self.solver.posture_gain,
         )
         self._residual = np.inf
 
