@@ -58,9 +58,10 @@ def test_live_page_shows_the_robot_upright(name, tmp_path):
         pytest.skip("no chromium: run .ci/install-browser (apt-get install chromium)")
     robot = wbc.load_robot(name)
     # The meshes reach the page over the websocket in real time, not in Chromium's virtual
-    # time: on a loaded machine the first capture can come before them. Two tries, the second
-    # with a longer budget.
-    for budget in (10000, 30000):
+    # time: on a loaded machine the first capture can come before them (G1's 30 STL meshes
+    # arrived only in part within 30 s once, with 8 test processes on 2 cores). Up to three
+    # tries, each with a longer budget.
+    for budget in (10000, 30000, 60000):
         image = _capture(browser, robot, tmp_path, budget)
         assert image.std() > 0.01  # the page rendered (background gradient)
         # The robot is grey on meshcat's blue background; the grid lines are grey too but thin
