@@ -15,9 +15,11 @@ EXAMPLE = Path(__file__).parents[2] / "examples" / "humanoid_icub_yoga.py"
 
 @pytest.mark.xfail(
     strict=True,
-    reason="known obstacle (#15): the default law loses stability with iCub's CoM 4.1 cm off "
-    "the middle of the feet (torques explode at t = 2.31 s, 1.31 s into com_to_left; the "
-    "sole is 10.6 cm away); remove this marker once the CoM reaches the sole",
+    reason="#15, not met yet: since the posture reference's gain (the 3.4 cm obstacle) the CoM "
+    "reaches the left sole, the right foot lifts and both postures are held (every QP OK, "
+    "torque jump at the switches 0.07 N·m), but the swing foot is tracked to 6.8 mm RMS "
+    "(limit 5 mm) and the sequence stays in prepare_r_sole (its swing-leg joint error never "
+    "gets under 5°): no touchdown. Remove this marker when it completes",
 )
 def test_shortened_yoga_on_the_left_foot_meets_the_acceptance_limits():
     """One side, two postures, shortened timings: the sequence completes through the
@@ -30,7 +32,8 @@ def test_shortened_yoga_on_the_left_foot_meets_the_acceptance_limits():
         settle=0.3,
         lift_duration=1.0,
     )
-    result = run_yoga("icub", side="left", spec=spec)
+    # 20 s covers the whole shortened sequence (it ran 32.6 s stuck in prepare_r_sole)
+    result = run_yoga("icub", side="left", spec=spec, duration=20.0)
     names = [p["name"] for p in result.phases]
     assert result.completed, names
     assert names[-1] == "done" and "touchdown_r_sole" in names
