@@ -60,6 +60,7 @@ class MomentumBalanceKernel:
         max_iter: int,
         max_iter_in: int,
         eps_abs: float,
+        eps_infeasible: float,
         tolerance: float,
     ) -> None: ...
     def reset_qp(self) -> None: ...

@@ -85,6 +85,41 @@ def test_infeasible_inequalities_are_reported_not_found_within_the_cap():
     assert sol.primal_residual >= 0.5  # it cannot be closer than 1 to both rows
 
 
+def test_a_feasible_contact_qp_is_not_declared_infeasible():
+    """The hard QP of an arriving sole's first loaded tick (f_z in [0.05, 1.39] N).
+
+    Recorded from ``tests/controllers/test_runtime_stack.py`` (t = 0.801 s of the T = 0.4 s
+    remove/add run), where proxsuite's default ``eps_primal_inf`` (1e-4) reported it
+    PRIMAL_INFEASIBLE on some last-bit variants of the data (the controller's FAILED tick).
+    Feasibility is checked independently by an LP (HiGHS); the adapter must then solve it to
+    its own residual check (1e-6, far above the 1e-9 KKT tolerance).
+    """
+    from pathlib import Path
+
+    from scipy.optimize import linprog
+
+    data = np.load(Path(__file__).parent / "data" / "arriving_sole_qp.npz")
+    prob = Problem(*(data[k] for k in ("H", "g", "A", "b", "C", "l", "u")))
+    finite = prob.l > -INFINITY
+    lp = linprog(
+        np.zeros(prob.n),
+        A_ub=np.vstack([prob.C, -prob.C[finite]]),
+        b_ub=np.concatenate([prob.u, -prob.l[finite]]),
+        A_eq=prob.A,
+        b_eq=prob.b,
+        bounds=(None, None),
+        method="highs",
+    )
+    assert lp.status == 0  # a feasible point exists
+    rng = np.random.default_rng(1)
+    for trial in range(20):
+        # the failure depended on the data's last bits: relative perturbations of 1e-13
+        h = prob.H * (1.0 + 1e-13 * rng.standard_normal(prob.H.shape)) if trial else prob.H
+        variant = Problem(0.5 * (h + h.T), prob.g, prob.A, prob.b, prob.C, prob.l, prob.u)
+        sol = ProxQPSolver(prob.n, 6, prob.C.shape[0], max_iter=300).solve(variant)
+        assert sol.found, (trial, sol.status, sol.iterations, sol.primal_residual)
+
+
 def test_lower_above_upper_raises_before_solving():
     n = 4
     prob = box_problem(np.ones(n), np.zeros(n), np.zeros(n), np.ones(n))

@@ -349,6 +349,7 @@ class MomentumBalanceController(RuntimeChanges):
             solver.max_iter_outer,  # proxsuite's settings.max_iter (the outer loop)
             solver.max_iter_in,  # and its settings.max_iter_in (each inner loop)
             solver.eps_abs,
+            solver.eps_infeasible,
             solver.tolerance,
         )
         self._kernel_out = np.zeros(kernel.output_size())

@@ -332,7 +332,8 @@ namespace wbc
 
     /// Per contact: G_local (r x 6) and its upper bounds (r); the optional torque limits (na
     /// or empty); the QP settings of ContactWrenchQP / ProxQPSolver (max_iter caps proxsuite's
-    /// outer loop, max_iter_in its inner loop per outer iteration).
+    /// outer loop, max_iter_in its inner loop per outer iteration; eps_infeasible is
+    /// proxsuite's eps_primal_inf, see wbc.qp.proxqp_solver.EPS_INFEASIBLE).
     void set_qp(
       const bp::list & g_local,
       const bp::list & upper,
@@ -341,6 +342,7 @@ namespace wbc
       int max_iter,
       int max_iter_in,
       double eps_abs,
+      double eps_infeasible,
       double tolerance)
     {
       if (!numerics_set_)
@@ -370,6 +372,7 @@ namespace wbc
       max_iter_ = max_iter;
       max_iter_in_ = max_iter_in;
       eps_abs_ = eps_abs;
+      eps_infeasible_ = eps_infeasible;
       tolerance_ = tolerance;
       C_.setZero(n_in_, n_);
       cx_.setZero(n_in_);
@@ -389,6 +392,7 @@ namespace wbc
       qp_ = std::make_unique<proxsuite::proxqp::dense::QP<double>>(n_, 6, n_in_);
       qp_->settings.eps_abs = eps_abs_;
       qp_->settings.eps_rel = 0.0;
+      qp_->settings.eps_primal_inf = eps_infeasible_;
       qp_->settings.max_iter = max_iter_;
       qp_->settings.max_iter_in = max_iter_in_;
       qp_->settings.verbose = false;
@@ -796,7 +800,7 @@ namespace wbc
     double pinv_damping_ = 0.0, infinity_ = 0.0;
     double gn_damping_ = 0.0, gn_converged_ = 0.0, posture_gain_ = 1.0;
     bool limits_ = false, qp_initialized_ = false;
-    double regularization_ = 0.0, eps_abs_ = 0.0, tolerance_ = 0.0;
+    double regularization_ = 0.0, eps_abs_ = 0.0, eps_infeasible_ = 0.0, tolerance_ = 0.0;
     std::unique_ptr<proxsuite::proxqp::dense::QP<double>> qp_;
     std::string status_name_ = "PROXQP_SOLVED";
   };

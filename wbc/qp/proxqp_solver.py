@@ -33,6 +33,18 @@ the 300-iteration cap (``tests/controllers/test_controller_math.py``,
 ``test_torque_limits_are_respected``); with 20 it converges in 54–59 every time, and the hard
 QP of a normal tick, 1–5 iterations in all, never meets the cap."""
 
+EPS_INFEASIBLE = 1e-9
+"""proxsuite's ``eps_primal_inf``: how nearly exact a primal-infeasibility certificate must be.
+
+proxsuite's default, 1e-4, declared feasible contact QPs infeasible: on the first tick an
+arriving sole's f_z bounds leave [0, 0] ([0.05, 1.39] N beside a 2780 N cap), a cold
+proxsuite returned PRIMAL_INFEASIBLE after 7 iterations with a primal residual of 278 N, where
+an LP (HiGHS) finds the set feasible and proxsuite with 1e-6 or tighter solves it in 16
+(``tests/qp/test_proxqp_solver.py``; the same report upstream: Simple-Robotics/proxsuite#445).
+At the KKT tolerance (``eps_abs``) a false certificate needs the residuals' own precision; a
+truly infeasible problem then runs to the iteration cap (≤ ``max_iter``) instead of stopping
+early, as proxsuite 0.8 does on most of them anyway."""
+
 
 class ProxQPSolver:
     """A warm-started dense ProxQP for problems of a fixed structure.
@@ -70,6 +82,7 @@ class ProxQPSolver:
         tolerance: Largest primal residual accepted by our own check.
         max_iter_in: Cap on the inner iterations of one outer iteration.
         time_limit: Wall-clock cap of one solve [s], or None for none.
+        eps_infeasible: proxsuite's ``eps_primal_inf`` (:data:`EPS_INFEASIBLE`).
 
     Raises:
         InvalidParameter: ``max_iter < max_iter_in + 1``, ``max_iter_in < 1``, or a
@@ -90,8 +103,10 @@ class ProxQPSolver:
         tolerance: float = 1e-6,
         max_iter_in: int = MAX_ITER_IN,
         time_limit: float | None = None,
+        eps_infeasible: float = EPS_INFEASIBLE,
     ) -> None:
         self.n, self.n_eq, self.n_in = n, n_eq, n_in
+        self.eps_infeasible = require_positive("eps_infeasible", eps_infeasible)
         self.tolerance = tolerance
         self.eps_abs = eps_abs
         if isinstance(max_iter_in, bool) or not isinstance(max_iter_in, int) or max_iter_in < 1:
@@ -201,6 +216,7 @@ class ProxQPSolver:
         settings = self._qp.settings
         settings.eps_abs = self.eps_abs
         settings.eps_rel = 0.0
+        settings.eps_primal_inf = self.eps_infeasible
         settings.max_iter = self.max_iter_outer
         settings.max_iter_in = self.max_iter_in
         settings.verbose = False
