@@ -189,6 +189,16 @@ def test_left_sequence_waits_for_the_measured_forces(icub):
         {j: math.radians(a) for j, a in spec.postures[0].joints_deg.items()}
     )
     assert knee_up[2] == spec.postures[0].duration
+    # preparing the touchdown sends every joint to q^d as it was at the freeze (the frame task
+    # holds the foot, so the swing leg's angles follow the stance leg and torso: with those at
+    # their start values the leg settled 5.7° off in closed loop), and the way back sends
+    # every joint to its start
+    prepare, back = postures[-2], postures[-1]
+    home = dict(zip(icub.actuated_joints, ctrl.q_desired[icub.actuated_q], strict=True))
+    assert set(prepare[1]) == set(icub.actuated_joints)
+    assert prepare[1] == pytest.approx(home)  # the stand-in's q^d at the freeze: the start
+    assert prepare[3] == pytest.approx(phases["prepare_r_sole"]["start_s"], abs=1e-9)
+    assert back[1] == pytest.approx(home)
     # the CoM went over the left sole's centre and came back
     x_left = behavior._sole_center("l_sole")
     mid = phases["com_to_middle_left"]["start_s"]

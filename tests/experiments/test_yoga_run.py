@@ -15,11 +15,12 @@ EXAMPLE = Path(__file__).parents[2] / "examples" / "humanoid_icub_yoga.py"
 
 @pytest.mark.xfail(
     strict=True,
-    reason="#15, not met yet: since the posture reference's gain (the 3.4 cm obstacle) the CoM "
-    "reaches the left sole, the right foot lifts and both postures are held (every QP OK, "
-    "torque jump at the switches 0.07 N·m), but the swing foot is tracked to 6.8 mm RMS "
-    "(limit 5 mm) and the sequence stays in prepare_r_sole (its swing-leg joint error never "
-    "gets under 5°): no touchdown. Remove this marker when it completes",
+    reason="#15, not met yet: the sequence completes (touchdown sensed at 10.4 s, done at "
+    "13.9 s, no fall, slip 0.04 mm, CoM RMS 0.02-0.07 mm), but the swing foot is tracked to "
+    "16 mm RMS (limit 5 mm: the joints follow q^d to 1-2 degrees, which is 1-3 cm at the foot; "
+    "the frame task shapes q^d only), the contact's arrival jumps the torques by ~59 N·m "
+    "(limit 2) with 1-3 SOFT ticks (and on some runs 1 FAILED) at its first ticks. "
+    "Remove this marker when it meets them",
 )
 def test_shortened_yoga_on_the_left_foot_meets_the_acceptance_limits():
     """One side, two postures, shortened timings: the sequence completes through the
@@ -32,7 +33,7 @@ def test_shortened_yoga_on_the_left_foot_meets_the_acceptance_limits():
         settle=0.3,
         lift_duration=1.0,
     )
-    # 20 s covers the whole shortened sequence (it ran 32.6 s stuck in prepare_r_sole)
+    # 20 s covers the whole shortened sequence (it completes at 13.9 s)
     result = run_yoga("icub", side="left", spec=spec, duration=20.0)
     names = [p["name"] for p in result.phases]
     assert result.completed, names

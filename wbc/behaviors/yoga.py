@@ -23,7 +23,7 @@ state                       entry action                                     lea
 ``yoga_S_<i>_<name>``       posture i by minimum jerk (``set_posture``); the  after its duration
                             swing task's target carried to where posture i    + hold
                             puts the foot (forward kinematics of q^d)
-``prepare_W``               back to the lifted posture and foot placement     its duration, and
+``prepare_W``               back to q^d and the foot placement of the lift    its duration, and
                                                                              swing-leg joint
                                                                              error < 5°
 ``touchdown_W``             swing target: minimum jerk to 1 cm above its      f_z(W) > 50 N
@@ -230,6 +230,7 @@ class YogaBehavior:
         self._weight = robot.mass * float(np.linalg.norm(robot.gravity))
         self._swing_ref: SwingReference | None = None
         self._lifted: dict[str, float] = {}
+        self._lifted_body: dict[str, float] = {}
         self._lifted_foot = pin.SE3.Identity()
         self._swing, self._stance = names[1], names[0]
         self._leg_target: dict[str, float] = {}
@@ -249,15 +250,10 @@ class YogaBehavior:
             self._register(f"q.{joint}", f"{robot.name}.{joint}.angle")
         states = [State("two_feet", transitions=[Transition("", after(spec.settle))])]
         sides = ("left", "right") if side == "both" else (side,)
-        touched: set[str] = set()
         for s in sides:
             stance, swing = (names[0], names[1]) if s == "left" else (names[1], names[0])
             postures_s = yoga_postures(robot, spec, stance, prefixes)[:postures]
-            touched |= {j for _, joints, _, _ in postures_s for j in joints}
-            touched |= set(self._swing_leg(swing, prefixes))
             states += self._side_states(s, stance, swing, postures_s, prefixes)
-        # the joints the sequence moves go back to their start; the others are never sent
-        self._home = {j: a for j, a in self._home.items() if j in touched}
         states.append(State("done", final=True))
         # every transition above targets "" (the next state in the list): link them
         linked = []
@@ -480,6 +476,7 @@ class YogaBehavior:
         q_d, _ = self.controller.posture_reference()
         index = {j: i for i, j in enumerate(self.robot.actuated_joints)}
         self._lifted = {j: float(q_d[index[j]]) for j in leg}
+        self._lifted_body = {j: float(q_d[index[j]]) for j in self.robot.actuated_joints}
         if self._swing_ref is not None:
             self._lifted_foot = self._swing_ref.sample(t)[0]
         self.controller.set_posture(dict(self._lifted), duration=max(self.spec.settle, 0.1), t=t)
@@ -514,11 +511,14 @@ class YogaBehavior:
         self._move_swing(t, self._foot_of_posture(joints), duration)
 
     def _prepare(self, t: float) -> None:
-        """The swing leg back to its lifted posture, the rest of the body to the start."""
-        others = {j: a for j, a in self._home.items() if j not in self._lifted}
-        self.controller.set_posture(
-            {**others, **self._lifted}, duration=self.spec.lift_duration, t=t
-        )
+        """The whole body back to q^d as it was when the foot had lifted (``_freeze_leg``).
+
+        Every joint, not the swing leg alone: the frame task holds the foot, so the swing
+        leg's joints follow the pelvis, which the stance leg and the torso place; with those
+        at their start values instead, q^d settled with the swing leg 5.7° off its lifted
+        angles (the iCub shortened yoga never left this state).
+        """
+        self.controller.set_posture(dict(self._lifted_body), duration=self.spec.lift_duration, t=t)
         self._leg_target = dict(self._lifted)
         self._move_swing(t, self._lifted_foot, self.spec.lift_duration)
 
