@@ -1,4 +1,4 @@
-"""Controllers: momentum-based balancing and its gains."""
+"""Controllers: momentum-based balancing, its gains, and the safety layer before the drives."""
 
 from .com_offset_observer import ComOffsetObserver
 from .gains import BalanceGains, MomentumGains, load_gains, preset_gains
@@ -8,6 +8,7 @@ from .momentum_balance_controller import (
     MomentumBalanceController,
     momentum_balance,
 )
+from .safety import SafeController, SafetyLayer, SafetyStatus
 from .series_elastic import SeriesElasticController
 
 __all__ = [
@@ -17,6 +18,9 @@ __all__ = [
     "ControllerStatus",
     "MomentumBalanceController",
     "MomentumGains",
+    "SafeController",
+    "SafetyLayer",
+    "SafetyStatus",
     "SeriesElasticController",
     "load_gains",
     "momentum_balance",
