@@ -12,6 +12,9 @@ to the true state (q, ν) and the true contact wrenches:
 * **Feet force/torque sensors**: ŵ = w + b + n per contact (LOCAL_WORLD_ALIGNED, as
   :attr:`wbc.Simulator.contact_wrenches_array`), with a constant bias b drawn once at reset,
   b ~ U[−β, β] per axis, and white noise n ~ N(0, σ²) per axis; forces [N], torques [N·m].
+* **Encoder spike** (a fault, not noise): from the ``spike_tick``-th sample on (0: the first
+  after a reset), for ``spike_ticks`` samples, joint ``spike_joint``'s reading is off by
+  ``spike_size`` [rad] (added after the noise and quantization, as a corrupted word would be).
 * **Delay**: the controller receives the measurement taken ``delay_ticks`` control periods
   earlier (the first one is repeated until the delay has filled).
 
@@ -26,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import InvalidParameter, require_positive
+from ..exceptions import InvalidParameter, JointNotFound, require_positive
 from ..model.robot import Robot
 
 
@@ -46,6 +49,10 @@ class MeasurementModel:
         force_bias: β: each force axis has a constant bias uniform in [−β, β] [N].
         torque_bias: β for the torque axes [N·m].
         delay_ticks: Whole control periods between measuring and actuating.
+        spike_size: Encoder spike added to ``spike_joint``'s reading [rad] (0: none).
+        spike_tick: Index of the first spiked sample (0: the first after a reset).
+        spike_ticks: Number of consecutive spiked samples.
+        spike_joint: Name of the spiked 1-DoF joint ("": the first one in model order).
         seed: Seed of every draw.
     """
 
@@ -60,23 +67,36 @@ class MeasurementModel:
     force_bias: float = 0.0
     torque_bias: float = 0.0
     delay_ticks: int = 0
+    spike_size: float = 0.0
+    spike_tick: int = 0
+    spike_ticks: int = 1
+    spike_joint: str = ""
     seed: int = 0
 
     def __post_init__(self) -> None:
         for name in self.__dataclass_fields__:
-            if name in ("delay_ticks", "seed"):
+            if name in _NOT_REAL:
                 continue
             require_positive(name, getattr(self, name), allow_zero=True)
-        d = self.delay_ticks
-        if isinstance(d, bool) or not isinstance(d, int | np.integer) or d < 0:
-            raise InvalidParameter("delay_ticks", d, "must be an integer >= 0")
+        for name in ("delay_ticks", "spike_tick", "spike_ticks"):
+            d = getattr(self, name)
+            if isinstance(d, bool) or not isinstance(d, int | np.integer) or d < 0:
+                raise InvalidParameter(name, d, "must be an integer >= 0")
+        if not isinstance(self.spike_joint, str):
+            raise InvalidParameter("spike_joint", self.spike_joint, "must be a joint name")
 
     @property
     def ideal(self) -> bool:
         """True when the measurement is the true state, without delay."""
         return all(
-            getattr(self, name) == 0 for name in self.__dataclass_fields__ if name != "seed"
-        )
+            getattr(self, name) == 0 for name in self.__dataclass_fields__ if name not in _FAULT
+        ) and (self.spike_size == 0 or self.spike_ticks == 0)
+
+
+#: MeasurementModel fields that are not non-negative reals.
+_NOT_REAL = ("delay_ticks", "spike_tick", "spike_ticks", "spike_joint", "seed")
+#: Fields that change nothing by themselves (the spike's timing and joint, the seed).
+_FAULT = ("spike_size", "spike_tick", "spike_ticks", "spike_joint", "seed")
 
 
 @dataclass
@@ -115,6 +135,14 @@ class Sensors:
         joints = [pin_model.joints[j] for j in range(first, pin_model.njoints)]
         self._joint_q = np.array([j.idx_q for j in joints if j.nq == 1], dtype=int)
         self._joint_v = np.array([j.idx_v for j in joints if j.nv == 1], dtype=int)
+        self._spike_q = -1  # q index of the spiked joint (-1: no spike)
+        if model.spike_size > 0 and model.spike_ticks > 0:
+            names = [pin_model.names[j] for j in range(first, pin_model.njoints)]
+            encoders = [n for n, j in zip(names, joints, strict=True) if j.nq == 1]
+            name = model.spike_joint or (encoders[0] if encoders else "")
+            if name not in encoders:
+                raise JointNotFound(name, encoders)
+            self._spike_q = pin_model.joints[pin_model.getJointId(name)].idx_q
         self.reset()
 
     def reset(self) -> None:
@@ -129,6 +157,7 @@ class Sensors:
         #: The F/T sensors' constant biases, shape (n_contacts, 6) [N, N·m].
         self.bias = bias
         self._line: deque[Measured] = deque()
+        self._samples = 0  # samples taken since the reset (the spike's clock)
 
     def sample(self, q: np.ndarray, v: np.ndarray, wrenches: np.ndarray, t: float) -> Measured:
         """The imperfect measurement of the true (q, v, wrenches) at time t, not delayed."""
@@ -150,6 +179,10 @@ class Sensors:
                 q_hat[3:7] = pin.Quaternion(turned).coeffs()
             if m.base_velocity_noise > 0:
                 v_hat[:6] += m.base_velocity_noise * rng.standard_normal(6)
+        start = m.spike_tick
+        if self._spike_q >= 0 and start <= self._samples < start + m.spike_ticks:
+            q_hat[self._spike_q] += m.spike_size
+        self._samples += 1
         w_hat = wrenches + self.bias
         if m.force_noise > 0:
             w_hat[:, :3] += m.force_noise * rng.standard_normal((wrenches.shape[0], 3))
