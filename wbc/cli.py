@@ -78,13 +78,35 @@ HARDWARE_OPTIONS = {
     "ft_force_bias": "feet F/T force bias half-range [N]",
     "ft_torque_bias": "feet F/T torque bias half-range [N·m]",
     "delay_ticks": "control periods between measuring and actuating",
+    "encoder_spike_size": "encoder fault: add this to one joint's reading [rad]",
+    "encoder_spike_tick": "first control period of the encoder fault",
+    "encoder_spike_ticks": "number of control periods of the encoder fault",
+    "encoder_spike_joint": "joint of the encoder fault (default: the first)",
     "error_seed": "seed of the random model errors, gains and noise",
 }
 
 
+#: ``wbc balance`` options of the safety layer (BalanceSpec fields) and their units.
+SAFETY_OPTIONS = {
+    "torque_rate_limit": "torque-rate limit [N·m/s] (0: none)",
+    "spike_threshold": "encoder-spike threshold [rad] (0: 2 × velocity limit × dt)",
+    "max_spike_ticks": "consecutive encoder spikes tolerated before the stop",
+}
+_INTEGER_OPTIONS = (
+    "delay_ticks",
+    "error_seed",
+    "encoder_spike_tick",
+    "encoder_spike_ticks",
+    "max_spike_ticks",
+)
+
+
 def _hardware_options(args: argparse.Namespace) -> dict[str, Any]:
     """The BalanceSpec fields given on the command line (the others keep their defaults)."""
-    out = {n: getattr(args, n) for n in HARDWARE_OPTIONS if getattr(args, n) is not None}
+    names = (*HARDWARE_OPTIONS, *SAFETY_OPTIONS)
+    out = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
+    if args.safety is not None:
+        out["safety"] = args.safety == "on"
     if args.body_com_offset:
         out["body_com_offsets"] = [_offset(*entry) for entry in args.body_com_offset]
     return out
@@ -205,6 +227,16 @@ def _print_summary(result: Any) -> None:
             + (f" at t={result.joint_error_stop_at_s:.3f} s" if result.joint_error_stop else ""),
         ),
     ]
+    if spec["safety"] or spec["torque_rate_limit"] > 0 or spec["spike_threshold"] > 0:
+        stop = result.safety_stop_reason
+        rows.append(
+            (
+                "safety saturated / rate-limited / spikes",
+                f"{result.safety_saturated_ticks} / {result.safety_rate_limited_ticks} / "
+                f"{result.safety_spikes} ticks"
+                + (f", stopped at t={result.safety_stopped_at_s:.3f} s ({stop})" if stop else ""),
+            )
+        )
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
         print(f"{key:<{width}}  {value}")
@@ -471,7 +503,7 @@ def build_parser() -> argparse.ArgumentParser:
         "hardware imperfections", "all off by default (see wbc.experiments.hardware)"
     )
     for name, unit in HARDWARE_OPTIONS.items():
-        kind = int if name in ("delay_ticks", "error_seed") else float
+        kind: Any = int if name in _INTEGER_OPTIONS else str if name.endswith("joint") else float
         hw.add_argument(f"--{name.replace('_', '-')}", type=kind, default=None, help=unit)
     hw.add_argument(
         "--body-com-offset",
@@ -481,6 +513,17 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="move a link's CoM in the controller's model, link frame [m] (repeatable)",
     )
+    safety = bal.add_argument_group(
+        "safety layer",
+        "torque saturation, torque-rate limit, encoder-spike stop (wbc.controllers.safety); "
+        "off by default, on with --safety on or a limit",
+    )
+    safety.add_argument(
+        "--safety", choices=("on", "off"), default=None, help="the layer with its defaults"
+    )
+    for name, unit in SAFETY_OPTIONS.items():
+        kind = int if name in _INTEGER_OPTIONS else float
+        safety.add_argument(f"--{name.replace('_', '-')}", type=kind, default=None, help=unit)
     bal.add_argument(
         "--observer",
         choices=("on", "off"),

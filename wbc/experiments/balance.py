@@ -29,6 +29,7 @@ import pinocchio as pin
 from ..controllers.com_offset_observer import ComOffsetObserver
 from ..controllers.gains import BalanceGains, resolve_gains
 from ..controllers.momentum_balance_controller import LAWS, momentum_balance
+from ..controllers.safety import DEFAULT_MAX_SPIKE_TICKS, SafeController
 from ..controllers.series_elastic import SeriesElasticController
 from ..exceptions import (
     ChoiceError,
@@ -52,6 +53,7 @@ from .hardware import (
     perturb_bodies,
 )
 from .outcomes import FALL_WATCH_S, JOINT_ERROR_STOP_RAD, FallDetector, LimitMonitor
+from .safety import SafetyMetrics, check_safety_fields, safety_layer_for
 
 #: Accepted control periods [s] of a balancing run.
 DT_RANGE = (1e-7, 1.0)
@@ -137,6 +139,19 @@ class BalanceSpec:
             (:class:`wbc.controllers.ComOffsetObserver`; off by default: today's runs).
         posture_stiffness_floor: Every joint's postural stiffness at least this [N·m/rad]
             (``momentum_balance(posture_stiffness_floor=...)``; 0: the preset's).
+        encoder_spike_size: An encoder fault: joint ``encoder_spike_joint``'s reading off by
+            this for ``encoder_spike_ticks`` samples from sample ``encoder_spike_tick`` [rad]
+            (0: none; :mod:`wbc.simulation.measurement`).
+        encoder_spike_tick: Index of the first spiked sample (0: the first period).
+        encoder_spike_ticks: Number of consecutive spiked samples.
+        encoder_spike_joint: The spiked joint ("": the first 1-DoF joint in model order).
+        safety: Put the controller behind a :class:`wbc.controllers.SafeController`
+            (torque saturation at the URDF limits, encoder-spike rejection and stop;
+            :mod:`wbc.experiments.safety`); also on when one of the next two is > 0.
+        torque_rate_limit: The layer's torque-rate limit [N·m/s] (0: none).
+        spike_threshold: The layer's encoder-spike threshold [rad] (0: its default,
+            ``SPIKE_FACTOR`` × velocity limit × dt).
+        max_spike_ticks: Consecutive spikes the layer tolerates before it stops.
     """
 
     robot: str = "icub"
@@ -184,6 +199,14 @@ class BalanceSpec:
     error_seed: int = 0
     observer: bool = False
     posture_stiffness_floor: float = 0.0
+    encoder_spike_size: float = 0.0
+    encoder_spike_tick: int = 0
+    encoder_spike_ticks: int = 1
+    encoder_spike_joint: str = ""
+    safety: bool = False
+    torque_rate_limit: float = 0.0
+    spike_threshold: float = 0.0
+    max_spike_ticks: int = DEFAULT_MAX_SPIKE_TICKS
 
     def __post_init__(self) -> None:
         """Check every field (types, ranges); lists of numbers become tuples.
@@ -195,7 +218,7 @@ class BalanceSpec:
                 than :data:`MAX_TICKS` control periods.
             ChoiceError: An option that is not one of its choices.
         """
-        for name in ("robot", "push_frame"):
+        for name in ("robot", "push_frame", "encoder_spike_joint"):
             if not isinstance(getattr(self, name), str):
                 raise InvalidParameter(name, getattr(self, name), "must be a name (a string)")
         for name in ("gains", "com_error_link", "robot_file"):
@@ -212,8 +235,9 @@ class BalanceSpec:
             if not isinstance(value, str) or value not in choices:
                 raise ChoiceError(name, str(value), choices)
         object.__setattr__(self, "body_com_offsets", check_body_com_offsets(self.body_com_offsets))
-        for name in ("delay_ticks", "error_seed"):
+        for name in ("delay_ticks", "error_seed", "encoder_spike_tick", "encoder_spike_ticks"):
             require_integer(name, getattr(self, name), low=0)
+        check_safety_fields(self)
         if not isinstance(self.observer, bool):
             raise InvalidParameter("observer", self.observer, "must be true or false")
         if not 0.0 <= require_number("mass_spread", self.mass_spread) < 1.0:
@@ -304,6 +328,12 @@ class BalanceResult:
         tick_max_us: Worst controller tick [µs] (machine-dependent: includes descheduling).
         realtime_factor: Simulated time over wall-clock time of the closed loop.
         duration_s: Simulated time actually run [s].
+        safety_saturated_ticks: Ticks at which the safety layer clipped a torque at its URDF
+            limit (0 without a layer: :class:`wbc.experiments.safety.SafetyMetrics`).
+        safety_rate_limited_ticks: Ticks at which it limited a torque's rate.
+        safety_spikes: Encoder spikes it rejected.
+        safety_stop_reason: Why it stopped the controller, or ``""``.
+        safety_stopped_at_s: When [s], or None.
         spec: The experiment.
     """
 
@@ -331,6 +361,11 @@ class BalanceResult:
     tick_max_us: float
     realtime_factor: float
     duration_s: float
+    safety_saturated_ticks: int
+    safety_rate_limited_ticks: int
+    safety_spikes: int
+    safety_stop_reason: str
+    safety_stopped_at_s: float | None
     spec: dict[str, Any]
     series: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
@@ -472,7 +507,9 @@ def run_balance(
     believed = controller_robot_for(spec, modelled)
     noisy = spec.noise_q > 0 or spec.noise_v > 0
     sensed = not measurement_model_for(spec).ideal
-    measured_true = believed is modelled and not noisy and not sensed
+    layer = safety_layer_for(spec)
+    # behind a safety layer the controller's status may be a stale one (after a stop)
+    measured_true = believed is modelled and not noisy and not sensed and layer is None
     rng = np.random.default_rng([0 if spec.seed is None else spec.seed, 1])
     reference = (
         Sinusoid(amplitude=spec.amplitude, frequency=spec.frequency, axis=spec.axis)
@@ -569,6 +606,9 @@ def run_balance(
     def metrics(tick: Tick) -> bool:
         nonlocal ran, unconverged, fell_at, fall_cause, joint_stop_at
         k, q, status = tick.k, tick.q, tick.status
+        q_measured = tick.q_measured
+        if layer is not None:  # the controller's own status, and the state it was given
+            q_measured, status = status.q, status.controller
         statuses[status.qp_status] += 1
         if measured_true:
             com_err[k] = np.linalg.norm(status.com_error)
@@ -580,7 +620,7 @@ def run_balance(
             com_ref = status.com - status.com_error - com_offset
             com_err[k] = np.linalg.norm(com - com_ref)
             true_com_err[k] = np.linalg.norm(com - (status.com - status.com_error))
-            q_err = status.joint_error + (q[actuated_q] - tick.q_measured[actuated_q])
+            q_err = status.joint_error + (q[actuated_q] - q_measured[actuated_q])
             joint_err[k] = np.linalg.norm(q_err)
             com_z[k] = com[2]
         mom_err[k] = np.linalg.norm(status.momentum_error)
@@ -620,11 +660,12 @@ def run_balance(
             joint_stop_at = tick.t
         return joint_stop_at is not None and tick.t >= joint_stop_at + FALL_WATCH_S
 
+    safe = SafeController(controller, robot, spec.dt, layer) if layer is not None else None
     start = time.perf_counter()
     try:
         run(
             sim,
-            controller,
+            safe if safe is not None else controller,
             spec.duration,
             log=False,
             callbacks=[metrics],
@@ -663,6 +704,7 @@ def run_balance(
         tick_max_us=float(ticks[:ran].max() * 1e6),
         realtime_factor=float(ran * spec.dt / wall) if wall > 0 else math.inf,
         duration_s=float(ran * spec.dt),
+        **asdict(SafetyMetrics.of(safe.status if safe is not None else None)),
         spec=asdict(spec),
         series={key: np.array(val) for key, val in series.items()} if keep_series else {},
     )

@@ -2,8 +2,9 @@
 
 The :class:`~wbc.experiments.balance.BalanceSpec` fields named in :data:`ACTUATOR_FIELDS` and
 :data:`MEASUREMENT_FIELDS` become the simulator's :class:`~wbc.simulation.ActuatorModel` and
-:class:`~wbc.simulation.MeasurementModel`; ``mass_spread`` and ``body_com_offsets`` change the
-controller's model (:func:`perturb_bodies`). All are zero by default: no change.
+:class:`~wbc.simulation.MeasurementModel` (with :data:`FAULT_FIELDS`, the encoder spike's
+timing and joint); ``mass_spread`` and ``body_com_offsets`` change the controller's model
+(:func:`perturb_bodies`). All are zero by default: no change.
 """
 
 from __future__ import annotations
@@ -38,6 +39,13 @@ MEASUREMENT_FIELDS = {
     "ft_torque_noise": "torque_noise",
     "ft_force_bias": "force_bias",
     "ft_torque_bias": "torque_bias",
+    "encoder_spike_size": "spike_size",
+}
+#: BalanceSpec field → MeasurementModel field, for the encoder spike's timing and joint.
+FAULT_FIELDS = {
+    "encoder_spike_tick": "spike_tick",
+    "encoder_spike_ticks": "spike_ticks",
+    "encoder_spike_joint": "spike_joint",
 }
 #: The non-negative real BalanceSpec fields of this module (checked by BalanceSpec).
 HARDWARE_FIELDS = (*ACTUATOR_FIELDS, *MEASUREMENT_FIELDS)
@@ -51,7 +59,8 @@ def actuator_model_for(spec: Any) -> ActuatorModel:
 
 def measurement_model_for(spec: Any) -> MeasurementModel:
     """The spec's measurement model (ideal when its fields are zero)."""
-    kwargs = {model: getattr(spec, name) for name, model in MEASUREMENT_FIELDS.items()}
+    fields = {**MEASUREMENT_FIELDS, **FAULT_FIELDS}
+    kwargs = {model: getattr(spec, name) for name, model in fields.items()}
     return MeasurementModel(**kwargs, delay_ticks=spec.delay_ticks, seed=spec.error_seed)
 
 

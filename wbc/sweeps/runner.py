@@ -48,6 +48,11 @@ METRIC_FIELDS = (
     "joint_position_margin_min_rad",
     "joint_velocity_ratio_max",
     "duration_s",
+    "safety_saturated_ticks",
+    "safety_rate_limited_ticks",
+    "safety_spikes",
+    "safety_stop_reason",
+    "safety_stopped_at_s",
     *TIMING_FIELDS,
 )
 
