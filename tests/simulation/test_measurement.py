@@ -169,3 +169,23 @@ def test_sense_reports_the_measurement(icub):
     i = list(sim.contact_names).index("l_sole")
     bias = sim.measurement.bias[i, 2]
     assert values[fz] == pytest.approx(sim.contact_wrenches_array[i, 2] + bias, abs=1e-12)
+
+
+def test_an_encoder_spike_hits_one_joint_for_its_samples_only(icub):
+    """spike_tick = 3, spike_ticks = 2 on r_knee: samples 3 and 4 read q + 0.5 there, every
+    other sample and joint is the true state exactly; a reset restarts the spike's clock."""
+    model = MeasurementModel(spike_size=0.5, spike_tick=3, spike_ticks=2, spike_joint="r_knee")
+    assert not model.ideal and MeasurementModel(spike_tick=3, spike_joint="r_knee").ideal
+    sensors, out = samples(icub, model, 7)
+    knee = icub.model.joints[icub.joint_id("r_knee")].idx_q
+    for k, s in enumerate(out):
+        expected = icub.q0.copy()
+        expected[knee] += 0.5 if k in (3, 4) else 0.0
+        np.testing.assert_array_equal(s.q, expected)
+    sensors.reset()
+    got = [sensors.sample(icub.q0, np.zeros(icub.nv), np.zeros((2, 6)), 0.0).q for _ in range(4)]
+    assert got[3][knee] == icub.q0[knee] + 0.5
+    with pytest.raises(wbc.JointNotFound):
+        Sensors(MeasurementModel(spike_size=0.5, spike_joint="no_knee"), icub, 2)
+    with pytest.raises(InvalidParameter):
+        MeasurementModel(spike_ticks=-1)
