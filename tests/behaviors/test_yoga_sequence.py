@@ -241,3 +241,37 @@ def test_right_side_uses_the_mirrored_postures(icub):
     knee_up = [c for c in ctrl.calls if c[0] == "set_posture"][1][1]
     assert set(knee_up) == {"l_hip_pitch", "l_knee"}  # pitch joints: same angles
     assert knee_up["l_knee"] == pytest.approx(math.radians(-70.0))
+
+
+def test_the_swing_references_keep_a_continuous_velocity():
+    """The descent speeds up and the touchdown stop slows down at constant acceleration:
+    velocity continuous (a one-tick step of 1 cm/s spiked q̈^d), position the integral of
+    velocity (trapezoidal rule over 1e-4 s steps; exact for these piecewise-linear speeds
+    up to the kink, so 1e-9 m), and rest after the stop."""
+    from wbc.behaviors.yoga import APPROACH_SPEED, SPEED_RAMP, StoppingReference
+    from wbc.references import MinimumJerkPlacement
+
+    start = pin.SE3(np.eye(3), np.array([0.0, -0.07, 0.05]))
+    final = pin.SE3(np.eye(3), np.array([0.0, -0.07, 0.01]))
+    descent = wbc.behaviors.SwingReference(
+        MinimumJerkPlacement(start, final, 0.0, 1.0), approach_speed=APPROACH_SPEED
+    )
+    ts = np.arange(0.9, 1.3, 1e-4)
+    z = np.array([descent.sample(t)[0].translation[2] for t in ts])
+    vz = np.array([descent.sample(t)[1][2] for t in ts])
+    assert np.abs(np.diff(vz)).max() < APPROACH_SPEED * 1e-4 / SPEED_RAMP * 1.01 + 1e-6
+    np.testing.assert_allclose(vz[-1], -APPROACH_SPEED, atol=1e-15)
+    integral = z[0] + np.concatenate([[0.0], np.cumsum(0.5 * (vz[1:] + vz[:-1]) * 1e-4)])
+    np.testing.assert_allclose(z, integral, atol=1e-9)
+
+    velocity = np.array([0.0, 0.0, -APPROACH_SPEED])
+    stop = StoppingReference(final, velocity, 2.0, SPEED_RAMP)
+    p, v, a = stop.sample(2.0)
+    np.testing.assert_allclose(v[:3], velocity, atol=1e-15)
+    np.testing.assert_allclose(a[:3], -velocity / SPEED_RAMP, atol=1e-12)
+    p_end, v_end, a_end = stop.sample(2.0 + SPEED_RAMP + 0.5)
+    assert not v_end.any() and not a_end.any()
+    # distance to rest: v T / 2 at constant deceleration
+    np.testing.assert_allclose(
+        p_end.translation - final.translation, velocity * SPEED_RAMP / 2, atol=1e-15
+    )

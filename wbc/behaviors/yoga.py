@@ -28,8 +28,8 @@ state                       entry action                                     lea
                                                                              error < 5°
 ``touchdown_W``             swing target: minimum jerk to 1 cm above its      f_z(W) > 50 N
                             starting place, then down at 1 cm/s              (measured)
-``load_W``                  target held where the foot stands; W's contact    after the ramp
-                            added (ramped up)
+``load_W``                  the target stops (``SPEED_RAMP``), then W's       after both
+                            contact is added (ramped up)
 ``com_to_middle_S``         task off; CoM and posture back to the start      after
                                                                              ``com_duration``,
                                                                              CoM error < 1 cm
@@ -83,6 +83,10 @@ TOUCHDOWN_FORCE = 50.0
 APPROACH_HEIGHT = 0.01
 APPROACH_SPEED = 0.01
 """[m/s]"""
+#: The approach speed is reached, and at touchdown left, at constant acceleration over this
+#: time [s] (the foot's reference velocity stays continuous: a step of 1 cm/s in one tick is
+#: a spike of 10 m/s² in q̈^d, hence in the angular momentum rate asked of the stance foot).
+SPEED_RAMP = 0.05
 SWING_TASK = "swing"
 
 
@@ -98,16 +102,56 @@ class SwingReference:
 
     motion: MinimumJerkPlacement
     approach_speed: float = 0.0
+    speed_ramp: float = SPEED_RAMP
+
+    def sample(self, t: float) -> tuple[pin.SE3, np.ndarray, np.ndarray]:
+        """(placement, velocity (6,), acceleration (6,)) at t [s], LOCAL_WORLD_ALIGNED.
+
+        After ``motion``, the target goes down: at constant acceleration up to
+        ``approach_speed`` over ``speed_ramp``, then at that speed.
+        """
+        if self.approach_speed <= 0 or t <= self.motion.end:
+            return self.motion.sample(t)
+        v, ramp, tau = self.approach_speed, self.speed_ramp, t - self.motion.end
+        placement = self.motion.final.copy()
+        velocity, acceleration = np.zeros(6), np.zeros(6)
+        if tau < ramp:
+            placement.translation[2] -= 0.5 * v * tau * tau / ramp
+            velocity[2], acceleration[2] = -v * tau / ramp, -v / ramp
+        else:
+            placement.translation[2] -= v * (tau - 0.5 * ramp)
+            velocity[2] = -v
+        return placement, velocity, acceleration
+
+
+@dataclass(frozen=True)
+class StoppingReference:
+    """A target that moves on from ``start`` at ``velocity`` and stops at constant deceleration.
+
+    Attributes:
+        start: Placement at ``t0``, world frame.
+        velocity: Its linear velocity at ``t0``, LOCAL_WORLD_ALIGNED, shape (3,) [m/s].
+        t0: Start time [s].
+        duration: Time to rest [s] (> 0); the target then stays where it stopped.
+    """
+
+    start: pin.SE3
+    velocity: np.ndarray
+    t0: float
+    duration: float
 
     def sample(self, t: float) -> tuple[pin.SE3, np.ndarray, np.ndarray]:
         """(placement, velocity (6,), acceleration (6,)) at t [s], LOCAL_WORLD_ALIGNED."""
-        if self.approach_speed <= 0 or t <= self.motion.end:
-            return self.motion.sample(t)
-        placement = self.motion.final.copy()
-        placement.translation[2] -= self.approach_speed * (t - self.motion.end)
-        velocity = np.zeros(6)
-        velocity[2] = -self.approach_speed
-        return placement, velocity, np.zeros(6)
+        tau = min(max(t - self.t0, 0.0), self.duration)
+        placement = self.start.copy()
+        placement.translation = self.start.translation + self.velocity * (
+            tau - 0.5 * tau * tau / self.duration
+        )
+        velocity, acceleration = np.zeros(6), np.zeros(6)
+        if t - self.t0 < self.duration:
+            velocity[:3] = self.velocity * (1.0 - tau / self.duration)
+            acceleration[:3] = -self.velocity / self.duration
+        return placement, velocity, acceleration
 
 
 def yoga_postures(
@@ -228,7 +272,7 @@ class YogaBehavior:
         self._com_target = self._com_home.copy()
         self._com_reference = MinimumJerk(origin=tuple(self._com_home), duration=1.0)
         self._weight = robot.mass * float(np.linalg.norm(robot.gravity))
-        self._swing_ref: SwingReference | None = None
+        self._swing_ref: SwingReference | StoppingReference | None = None
         self._lifted: dict[str, float] = {}
         self._lifted_body: dict[str, float] = {}
         self._lifted_foot = pin.SE3.Identity()
@@ -365,7 +409,7 @@ class YogaBehavior:
             State(
                 f"load_{swing}",
                 lambda t: self._load(t, swing),
-                [Transition("", after(ramp))],
+                [Transition("", after(SPEED_RAMP + ramp))],
             ),
             State(
                 f"com_to_middle_{side}",
@@ -445,12 +489,21 @@ class YogaBehavior:
         self._start_swing(t, SwingReference(motion, approach_speed=APPROACH_SPEED))
 
     def _load(self, t: float, swing: str) -> None:
-        """Touchdown sensed: hold the foot's target where the foot is (flat), add the contact."""
+        """Touchdown sensed: the foot's target stops (over SPEED_RAMP), then the contact is added.
+
+        The target stops from where it is, not from where the foot is measured: it has gone
+        on down since the sole touched (until f_z passed the threshold), q^d's foot with it,
+        and the arriving contact is held where q^d has it (``add_contact``). Moving the target
+        up to the measured sole stepped q^d, and the torques by 59 N·m (iCub); stopping it in
+        one tick, as the contact's constraint does, spiked q̈^d (15 N·m): the contact is added
+        once the target is at rest.
+        """
+        start = t
         if self._swing_ref is not None:
-            target, _, _ = self._swing_ref.sample(t)
-            here = pin.SE3(target.rotation, self._placement(swing).translation)
-            self._swing_ref = SwingReference(MinimumJerkPlacement(here, here, t, 1.0))
-        self._contact(t, "add", swing)
+            target, velocity, _ = self._swing_ref.sample(t)
+            self._swing_ref = StoppingReference(target, velocity[:3].copy(), t, SPEED_RAMP)
+            start = t + SPEED_RAMP
+        self._contact(start, "add", swing)
 
     def _stop_swing(self, transition_time: float) -> None:
         if SWING_TASK in self.controller.tasks:
