@@ -1,6 +1,15 @@
-"""Linear constraints as typed records, and the contact-wrench constraints."""
+"""Linear constraints as typed records, the contact-wrench constraints and joint limits."""
 
 from .contact_wrench import ContactWrenchConstraint, center_of_pressure
+from .joint_limits import AccelerationBounds, JointLimits, compute_acceleration_bounds
 from .records import Equality, Inequality
 
-__all__ = ["ContactWrenchConstraint", "Equality", "Inequality", "center_of_pressure"]
+__all__ = [
+    "AccelerationBounds",
+    "ContactWrenchConstraint",
+    "Equality",
+    "Inequality",
+    "JointLimits",
+    "center_of_pressure",
+    "compute_acceleration_bounds",
+]
