@@ -227,7 +227,10 @@ class JointLimits:
 
     @classmethod
     def from_robot(
-        cls, robot: Robot, acceleration: ArrayLike = DEFAULT_ACCELERATION_LIMIT
+        cls,
+        robot: Robot,
+        acceleration: ArrayLike = DEFAULT_ACCELERATION_LIMIT,
+        margin: float = 0.0,
     ) -> JointLimits:
         """The URDF limits of the actuated joints (the order of ``robot.actuated_joints``).
 
@@ -237,10 +240,16 @@ class JointLimits:
         Args:
             robot: The robot.
             acceleration: a_max, shape (na,) or scalar [rad/s²], finite and > 0.
+            margin: Kept inside each end of every range [rad], ≥ 0: the bounds hold for a
+                double integrator, and a robot's acceleration is not exactly constant over a
+                period (the torque is). At most a quarter of a range is taken off.
 
         Raises:
-            InvalidParameter: ``acceleration`` not finite and positive, or of the wrong shape.
+            InvalidParameter: ``acceleration`` not finite and positive, or of the wrong
+                shape, or ``margin`` not finite and ≥ 0.
         """
+        if not (math.isfinite(margin) and margin >= 0):
+            raise InvalidParameter("margin", margin, "must be finite and >= 0")
         model = robot.model
         iq, iv = np.asarray(robot.actuated_q), np.asarray(robot.actuated_v)
         lower = np.array(model.lowerPositionLimit[iq], dtype=float)
@@ -248,6 +257,8 @@ class JointLimits:
         single = np.array([model.joints[robot.joint_id(j)].nq == 1 for j in robot.actuated_joints])
         none = ~single | ~(upper > lower)
         lower[none], upper[none] = -np.inf, np.inf
+        inset = np.minimum(margin, 0.25 * (upper - lower))
+        lower, upper = lower + inset, upper - inset
         velocity = np.array(model.velocityLimit[iv], dtype=float)
         velocity[~(np.isfinite(velocity) & (velocity > 0))] = np.inf
         try:

@@ -43,16 +43,22 @@ import pinocchio as pin
 
 from .. import kernels
 from ..constraints.contact_wrench import ContactWrenchConstraint
+from ..constraints.joint_limits import (
+    DEFAULT_ACCELERATION_LIMIT,
+    AccelerationBounds,
+    JointLimits,
+)
 from ..exceptions import (
     ChoiceError,
     ConfigError,
     InfeasibleQP,
     InvalidParameter,
     require_number,
+    require_positive,
 )
 from ..model.centroidal import CentroidalState, solve_spd
 from ..model.robot import Robot
-from ..qp.contact_wrench_qp import FAILED, OK, ContactWrenchQP
+from ..qp.contact_wrench_qp import FAILED, OK, ContactWrenchQP, JointRows
 from ..qp.problem import INFINITY, Problem, Solution
 from ..references.com_trajectories import ComReference, Constant
 from ..tasks.momentum_task import MomentumTask
@@ -123,6 +129,28 @@ class MomentumBalanceController(RuntimeChanges):
         min_normal_force: f_min [N].
         cop_margin: CoP margin inside the soles [m].
         torque_limits: Add the URDF actuated torque limits to the QP.
+        joint_limits: Keep the actuated joints within their URDF position and velocity
+            limits in discrete time: rows a_lo ≤ q̈_a ≤ a_hi in the QP, with q̈_a the
+            actuated joints' accelerations M⁻¹ (B τ + Jᵀ f − h) and the bounds of
+            :class:`wbc.constraints.JointLimits` for the state of the tick, and a torque
+            correction N_Λ δ in the contacts' null space that the QP may add to τ where the
+            rows need it (:mod:`wbc.qp.contact_wrench_qp`; δ = 0 where they are inactive).
+            Python tick only: ``backend="auto"`` then runs in Python, ``"kernel"`` raises
+            ConfigError. Where the limits cannot all be kept the hard QP is infeasible and
+            the soft fallback keeps these rows hard too (they are inequalities): the tick is
+            then ``SOFT`` (momentum tracking given up) or ``FAILED`` (last torques held).
+        joint_acceleration_limit: a_max, the acceleration the joints may use to brake before
+            their limits (and the bound |q̈_a| ≤ a_max of every tick with ``joint_limits``),
+            scalar or shape (na,) [rad/s²]; default
+            :data:`wbc.constraints.joint_limits.DEFAULT_ACCELERATION_LIMIT` (its docstring
+            says how it was chosen).
+        joint_limit_margin: The joint-limit rows keep this far inside each end of every
+            URDF range [rad] (:meth:`wbc.constraints.JointLimits.from_robot`): the rows
+            count on an acceleration held over the period, the robot holds its torque. On
+            iCub (1 ms) a joint driven onto its limit passed the exact bound by 1.7e-7 rad;
+            the default 1e-3 rad (0.06°) is far above that.
+        control_period: dt, the period over which the torques (and the accelerations the
+            joint-limit rows count on) are held [s]: the simulator's ``dt``.
         welded: The feet are welded to the ground (bilateral contacts, as in the rigid
             simulator): no friction, unilaterality or CoP rows in the QP.
         posture_damping_ratio: ζ of the postural damping K̂_d = 2 ζ √K̂_p, replacing the
@@ -154,6 +182,10 @@ class MomentumBalanceController(RuntimeChanges):
         min_normal_force: float = 10.0,
         cop_margin: float = 0.005,
         torque_limits: bool = False,
+        joint_limits: bool = False,
+        joint_acceleration_limit: float | np.ndarray = DEFAULT_ACCELERATION_LIMIT,
+        joint_limit_margin: float = 1e-3,
+        control_period: float = 1e-3,
         posture_damping_ratio: float | None = None,
         welded: bool = False,
         backend: str = "auto",
@@ -241,12 +273,22 @@ class MomentumBalanceController(RuntimeChanges):
         ]
         self.welded = welded
         self.wrench_constraints = wrench_constraints
+        self.control_period = require_positive("control_period", control_period)
+        #: The joint limits the QP keeps (None without ``joint_limits``).
+        self.joint_limits: JointLimits | None = (
+            JointLimits.from_robot(robot, joint_acceleration_limit, joint_limit_margin)
+            if joint_limits
+            else None
+        )
+        #: The joint-acceleration bounds of the last tick (None without ``joint_limits``).
+        self.last_joint_bounds: AccelerationBounds | None = None
         self.qp = ContactWrenchQP(
             [] if welded else wrench_constraints,
             robot.na,
             n_contacts=len(surfaces),
             n_consistency=self._n_passive(robot, surfaces),
             torque_limits=robot.torque_limits if torque_limits else None,
+            n_joint_rows=robot.na if joint_limits else 0,
             max_iter=qp_max_iter,
             time_limit=qp_time_limit,
         )
@@ -321,12 +363,14 @@ class MomentumBalanceController(RuntimeChanges):
         """The compiled tick for this configuration, or None (see ``backend``)."""
         robot = self.robot
         supported = not robot.elastic_joints and self._all_actuated and robot.nq == robot.na + 7
-        module = kernels.resolve(
-            backend,
-            supported,
-            "MomentumBalanceController",
-            "robots with elastic or unactuated joints (the Python tick handles them)",
-        )
+        why_not = "robots with elastic or unactuated joints (the Python tick handles them)"
+        if supported and self.joint_limits is not None:
+            supported = False
+            why_not = (
+                "joint_limits=True (the compiled tick has no joint-limit rows): use "
+                "backend='auto' or 'python'"
+            )
+        module = kernels.resolve(backend, supported, "MomentumBalanceController", why_not)
         if module is None:
             return None
         frame_ids = np.array([self.robot.contact(c).frame_id for c in self.contacts], np.int32)
@@ -435,7 +479,15 @@ class MomentumBalanceController(RuntimeChanges):
         phi, t0, consistency = self._torque_map(state, q, v, self._buffers)
         t_assembly = time.perf_counter()
         return self._finish_tick(
-            phi, t0, consistency, state, hdot_star, x_d, q, (start, t_dynamics, t_assembly)
+            phi,
+            t0,
+            consistency,
+            state,
+            hdot_star,
+            x_d,
+            q,
+            (start, t_dynamics, t_assembly),
+            self._buffers.null,
         )
 
     def _momentum_rate_desired(
@@ -472,9 +524,19 @@ class MomentumBalanceController(RuntimeChanges):
         x_d: np.ndarray,
         q: np.ndarray,
         times: tuple[float, float, float],
+        null: np.ndarray | None = None,
     ) -> np.ndarray:
-        """Solve the QP for f, τ = Φ f + t₀, and the status (FAILED: the last safe τ)."""
+        """Solve the QP for f, τ = Φ f + t₀, and the status (FAILED: the last safe τ).
+
+        ``null`` is N_Λ of the torque map, shape (na, na), needed with joint limits: τ then
+        has the QP's correction N_Λ δ added.
+        """
         start, t_dynamics, t_assembly = times
+        joint_rows = None
+        if self.joint_limits is not None:
+            if null is None:  # pragma: no cover - both callers pass it
+                raise RuntimeError("the joint-limit rows need N_Λ")
+            joint_rows = self._joint_rows(state, phi, t0, null)
         try:
             result = self.qp.solve(
                 phi,
@@ -483,6 +545,7 @@ class MomentumBalanceController(RuntimeChanges):
                 hdot_star - state.gravity_wrench,
                 state.contact_rotations,
                 consistency,
+                joint_rows,
             )
         except InfeasibleQP:
             result = None
@@ -503,6 +566,8 @@ class MomentumBalanceController(RuntimeChanges):
         status.momentum_error = self.momentum_task.error.copy()
         t_qp = time.perf_counter()
         tau = self._last_tau if result is None else phi @ result.f + t0
+        if result is not None and result.torque_correction is not None:
+            tau = tau + result.torque_correction
         if result is None or not np.isfinite(tau).all():
             status.qp_status = FAILED
             tau = self._last_tau.copy()
@@ -520,6 +585,30 @@ class MomentumBalanceController(RuntimeChanges):
         )
         self.status = status
         return tau
+
+    def _joint_rows(
+        self, state: CentroidalState, phi: np.ndarray, t0: np.ndarray, null: np.ndarray
+    ) -> JointRows:
+        """The joint-limit rows of the QP, q̈_a(f, δ) = D f + D_δ δ + d.
+
+        With τ = Φ f + t₀ + N_Λ δ, ν̇ = M⁻¹ (B τ + Jᵀ f − h), so over the actuated rows S_a:
+        D = S_a M⁻¹ (B Φ + Jᵀ), shape (na, 6 n_c), D_δ = S_a M⁻¹ B N_Λ, shape (na, na), and
+        d = S_a M⁻¹ (B t₀ − h), shape (na,) [rad/s²]; the bounds are those of the state of
+        the tick (``state.q``, ``state.v``).
+        """
+        limits = self.joint_limits
+        if limits is None:  # pragma: no cover - only called with joint limits
+            raise RuntimeError("no joint limits")
+        act = self._act
+        minv_a = state.mass_matrix_inverse()[act]  # S_a M⁻¹, (na, nv)
+        minv_aa = minv_a[:, act]  # S_a M⁻¹ B
+        d_map = minv_aa @ phi + minv_a @ state.J.T
+        drift = minv_aa @ t0 - minv_a @ state.h
+        bounds = limits.acceleration_bounds(
+            state.q[self._act_q], state.v[act], self.control_period
+        )
+        self.last_joint_bounds = bounds
+        return JointRows(d_map, null, minv_aa @ null, bounds.lower - drift, bounds.upper - drift)
 
     def _torque_map(
         self, state: CentroidalState, q: np.ndarray, v: np.ndarray, buf: TorqueMapBuffers

@@ -143,6 +143,7 @@ class _ContactSet:
             robot.na,
             n_contacts=len(contacts),
             torque_limits=old.torque_limits,
+            n_joint_rows=old.n_joint_rows,
             regularization=old.regularization,
             soft_weight=old.soft_weight,
             max_iter=old.hard.max_iter,
@@ -545,7 +546,15 @@ class RuntimeStack:
             cs.qp.wrench_weights = weights
         t_assembly = time.perf_counter()
         return ctrl._finish_tick(
-            phi, t0, consistency, cs.state, hdot_star, x_d, q, (start, t_dynamics, t_assembly)
+            phi,
+            t0,
+            consistency,
+            cs.state,
+            hdot_star,
+            x_d,
+            q,
+            (start, t_dynamics, t_assembly),
+            cs.buffers.null,
         )
 
 

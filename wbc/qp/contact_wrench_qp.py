@@ -13,6 +13,23 @@ Hard problem::
 
 where τ(f) = Φ f + t₀ is the affine torque map of the controller. The rows E f = e appear
 when passive (elastic) joints make some contact wrenches unreachable by any actuator torque.
+
+With joint-acceleration rows (the joint position and velocity limits kept in discrete time,
+:mod:`wbc.constraints.joint_limits`) the decision vector is x = (f, δ), δ ∈ R^na a torque
+correction acting through the null-space projector N_Λ of the contact constraints, so that
+τ = Φ f + t₀ + N_Λ δ, and the problem is::
+
+    min_{f,δ} ‖Φ f + t₀‖² + ε ‖f‖² + w_δ ‖δ‖²
+    s.t.  the rows above, the torque-limit rows on Φ f + t₀ + N_Λ δ,
+          a_lo ≤ D f + D_δ δ + d ≤ a_hi   (q̈_a(f, δ) of the actuated joints)
+
+N_Λ δ changes neither the contact accelerations (Λ N_Λ = 0) nor the momentum rate (X f + m g),
+so the momentum task and the contacts are kept; it gives the joint-limit rows the authority
+over the joint accelerations that f alone lacks (with both feet fixed the internal wrenches
+move no joint, and on one foot the momentum task fixes f). δ appears in the cost alone, so
+where the rows are inactive δ = 0 and f is the solution without them: the law is unchanged
+away from the limits.
+
 When the problem is infeasible the soft problem moves the momentum equality into the cost
 with weight w (status ``SOFT``); when that fails too, :meth:`ContactWrenchQP.solve` raises
 :class:`~wbc.exceptions.InfeasibleQP` carrying the hard problem, and the caller keeps its last
@@ -47,11 +64,33 @@ class WrenchSolution:
             status for that tick.
         f: Contact wrenches, LOCAL_WORLD_ALIGNED, shape (6 n_c,) [N, N·m].
         solution: The last solver answer (hard or soft problem).
+        torque_correction: N_Λ δ, shape (na,) [N·m], to add to Φ f + t₀ (None: a QP
+            without joint-acceleration rows).
     """
 
     status: str
     f: np.ndarray
     solution: Solution
+    torque_correction: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class JointRows:
+    """The joint-acceleration rows of one tick: a_lo ≤ D f + D_δ δ + d ≤ a_hi.
+
+    Attributes:
+        wrench_map: D, shape (m, 6 n_c) [rad/s² per N or N·m].
+        null_projector: N_Λ, shape (na, na): the correction torque is N_Λ δ [N·m].
+        correction_map: D_δ (= S M⁻¹ B N_Λ for the rows' joints S), shape (m, na).
+        lower: a_lo − d, shape (m,) [rad/s²].
+        upper: a_hi − d, shape (m,) [rad/s²].
+    """
+
+    wrench_map: np.ndarray
+    null_projector: np.ndarray
+    correction_map: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
 
 
 class ContactWrenchQP:
@@ -64,6 +103,9 @@ class ContactWrenchQP:
         n_contacts: Number of contacts n_c (default: one per constraint).
         n_consistency: Number of rows of E f = e (passive directions of the torque map).
         torque_limits: |τ| bounds, shape (na,) [N·m], or None for no torque-limit rows.
+        n_joint_rows: Number of joint-acceleration rows (0: none, and no δ), filled at each
+            tick from :meth:`solve`'s ``joint_rows`` (:class:`JointRows`).
+        correction_weight: w_δ, the weight of ‖δ‖² relative to ‖τ‖².
         regularization: ε, the weight of ‖f‖² relative to ‖τ‖².
         soft_weight: w, the weight of the momentum error in the soft problem.
         max_iter: Cap on the iterations of each solve (hard, then soft): a tick costs at most
@@ -81,6 +123,8 @@ class ContactWrenchQP:
         n_contacts: int | None = None,
         n_consistency: int = 0,
         torque_limits: np.ndarray | None = None,
+        n_joint_rows: int = 0,
+        correction_weight: float = 1.0,
         regularization: float = 1e-5,
         soft_weight: float = 1e4,
         max_iter: int = 300,
@@ -102,7 +146,17 @@ class ContactWrenchQP:
         rows = [c.n_rows for c in self.constraints]
         self._offsets = np.concatenate([[0], np.cumsum(rows)]).astype(int)
         n_wrench_rows = int(self._offsets[-1])
-        n_in = n_wrench_rows + (n_torques if torque_limits is not None else 0)
+        n_torque_rows = n_torques if torque_limits is not None else 0
+        if n_joint_rows < 0:
+            raise InvalidParameter("n_joint_rows", n_joint_rows, "must be >= 0")
+        n_in = n_wrench_rows + n_torque_rows + n_joint_rows
+        if not correction_weight > 0:
+            raise InvalidParameter("correction_weight", correction_weight, "must be > 0")
+        self.n_joint_rows = n_joint_rows
+        self.correction_weight = correction_weight
+        self._joint_row0 = n_wrench_rows + n_torque_rows
+        #: Size of the decision vector x: 6 n_c, plus na for δ with joint rows.
+        self.n_x = self.n + (n_torques if n_joint_rows else 0)
         self.torque_limits = None if torque_limits is None else np.asarray(torque_limits, float)
         self._C = np.zeros((n_in, self.n))
         self._l = np.full(n_in, -INFINITY)
@@ -133,8 +187,15 @@ class ContactWrenchQP:
             self._c_index = idx.ravel()
         self.n_consistency = n_consistency
         caps = {"max_iter": max_iter, "max_iter_in": max_iter_in, "time_limit": time_limit}
-        self.hard = ProxQPSolver(self.n, 6 + n_consistency, n_in, **caps)  # type: ignore[arg-type]
-        self.soft = ProxQPSolver(self.n, n_consistency, n_in, **caps)  # type: ignore[arg-type]
+        if n_joint_rows:  # the (f, δ) problem's arrays; the f blocks are copied in
+            self._Hx = np.zeros((self.n_x, self.n_x))
+            self._Hx[self.n :, self.n :] = 2.0 * correction_weight * np.eye(n_torques)
+            self._gx = np.zeros(self.n_x)
+            self._Cx = np.zeros((n_in, self.n_x))
+            self._Ax = np.zeros((6 + n_consistency, self.n_x))
+        n_x = self.n_x
+        self.hard = ProxQPSolver(n_x, 6 + n_consistency, n_in, **caps)  # type: ignore[arg-type]
+        self.soft = ProxQPSolver(n_x, n_consistency, n_in, **caps)  # type: ignore[arg-type]
         #: Retry a failed hard solve once from a cold start before the soft problem (off by
         #: default). Contact transitions turn it on: with a contact's f_z bounds at (or near)
         #: [0, 0] the warm-started proxsuite sometimes reports a feasible problem infeasible.
@@ -179,6 +240,7 @@ class ContactWrenchQP:
         rhs: np.ndarray,
         rotations: np.ndarray,
         consistency: tuple[np.ndarray, np.ndarray] | None = None,
+        joint_rows: JointRows | None = None,
     ) -> Problem:
         """The hard problem for this tick (also used to inspect what the QP was asked).
 
@@ -189,6 +251,7 @@ class ContactWrenchQP:
             rhs: Ḣ* − (m g, 0), shape (6,).
             rotations: Contact frame orientations, shape (n_c, 3, 3).
             consistency: (E, e), shapes (n_consistency, 6 n_c) and (n_consistency,).
+            joint_rows: The joint-acceleration rows (needed with ``n_joint_rows``).
         """
         eps = self.regularization
         np.matmul(phi.T, phi, out=self._H)
@@ -210,15 +273,34 @@ class ContactWrenchQP:
                 c.world_matrix(rotations[k], out=self._C[rows, cols])
         if self.torque_limits is not None:
             r = self._n_wrench_rows
-            self._C[r:] = phi
-            self._l[r:] = -self.torque_limits - t0
-            self._u[r:] = self.torque_limits - t0
+            rows = slice(r, r + self.n_torques)
+            self._C[rows] = phi
+            self._l[rows] = -self.torque_limits - t0
+            self._u[rows] = self.torque_limits - t0
+        if self.n_joint_rows:
+            if joint_rows is None:
+                raise InvalidParameter("joint_rows", None, "this QP needs its joint rows")
+            r = self._joint_row0
+            self._C[r:] = joint_rows.wrench_map
+            self._l[r:] = joint_rows.lower
+            self._u[r:] = joint_rows.upper
         a_eq, b_eq = wrench_map, rhs
         if self.n_consistency:
             if consistency is None:
                 raise InvalidParameter("consistency", None, "this QP needs the E f = e rows")
             a_eq = np.vstack([wrench_map, consistency[0]])
             b_eq = np.concatenate([rhs, consistency[1]])
+        if self.n_joint_rows and joint_rows is not None:
+            n = self.n
+            self._Hx[:n, :n] = self._H
+            self._gx[:n] = self._g
+            self._Cx[:, :n] = self._C
+            if self.torque_limits is not None:
+                r = self._n_wrench_rows
+                self._Cx[r : r + self.n_torques, n:] = joint_rows.null_projector
+            self._Cx[self._joint_row0 :, n:] = joint_rows.correction_map
+            self._Ax[:, :n] = a_eq
+            return Problem(self._Hx, self._gx, self._Ax, b_eq, self._Cx, self._l, self._u)
         return Problem(self._H, self._g, a_eq, b_eq, self._C, self._l, self._u)
 
     def solve(
@@ -229,6 +311,7 @@ class ContactWrenchQP:
         rhs: np.ndarray,
         rotations: np.ndarray,
         consistency: tuple[np.ndarray, np.ndarray] | None = None,
+        joint_rows: JointRows | None = None,
     ) -> WrenchSolution:
         """Solve for the contact wrenches (arguments as in :meth:`problem`).
 
@@ -237,7 +320,7 @@ class ContactWrenchQP:
                 ``err.problem`` is the hard problem, ``err.status`` the soft solver's status.
             InvalidParameter: Non-finite data or a bound l > u (:meth:`Problem.check`).
         """
-        prob = self.problem(phi, t0, wrench_map, rhs, rotations, consistency)
+        prob = self.problem(phi, t0, wrench_map, rhs, rotations, consistency, joint_rows)
         self.last_problem = prob
         self.last_solutions = ()
         sol = self.hard.solve(prob)
@@ -246,14 +329,25 @@ class ContactWrenchQP:
             sol = self.hard.solve(prob, check=False)  # the failed solve reset it: a cold start
             self.last_solutions = (*self.last_solutions, sol)
         if sol.found:
-            return WrenchSolution(OK, sol.x, sol)
-        return self.solve_soft(prob)
+            return self._solution(OK, sol, joint_rows)
+        return self.solve_soft(prob, joint_rows)
 
-    def solve_soft(self, prob: Problem) -> WrenchSolution:
+    def _solution(
+        self, status: str, sol: Solution, joint_rows: JointRows | None
+    ) -> WrenchSolution:
+        """The answer as f (and N_Λ δ with joint rows)."""
+        n = self.n
+        if self.n_joint_rows and joint_rows is not None:
+            correction = joint_rows.null_projector @ sol.x[n:]
+            return WrenchSolution(status, sol.x[:n], sol, correction)
+        return WrenchSolution(status, sol.x, sol)
+
+    def solve_soft(self, prob: Problem, joint_rows: JointRows | None = None) -> WrenchSolution:
         """The soft problem of a hard ``prob`` that was not solved: status SOFT, or raise.
 
         The momentum rows (the first six equalities, X f = Ḣ* − (m g, 0)) move into the
-        cost with weight w; the other equalities and the inequalities stay hard.
+        cost with weight w; the other equalities and the inequalities stay hard (the
+        joint-acceleration rows too; ``joint_rows``, when the QP has them, maps δ back).
 
         Raises:
             InfeasibleQP: The soft problem was not solved either (``err.problem`` is
@@ -273,7 +367,7 @@ class ContactWrenchQP:
         sol = self.soft.solve(soft, check=False)
         self.last_solutions = (*self.last_solutions, sol)
         if sol.found:
-            return WrenchSolution(SOFT, sol.x, sol)
+            return self._solution(SOFT, sol, joint_rows)
         raise InfeasibleQP(
             f"contact-wrench QP: no certified solution, hard or soft (soft solver: "
             f"{sol.status} after {sol.iterations} iterations, primal residual "
