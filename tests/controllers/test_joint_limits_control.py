@@ -106,16 +106,20 @@ def test_a_posture_beyond_a_limit_is_stopped_at_the_limit_and_the_robot_balances
 
     Without the rows the ``default`` law's reference, moving the posture towards q^d with
     the feet fixed, takes the left shoulder pitch 0.052 rad past its upper limit (0.087 rad)
-    within 1 s. With them every joint stays inside: at 1e-3 rad (the default margin) from
-    the limit the shoulder stops, minus the 1.7e-7 rad overshoot of holding the torque
-    rather than the acceleration over a period (measured: margin +9.998e-4 rad).
+    within 1 s. With them every joint stays inside. The margin here is 1e-5 rad, not the
+    default 1e-3: above the 1.7e-7 rad overshoot of holding the torque rather than the
+    acceleration over a period (measured with no margin), and below the 2.7e-4 rad the
+    shoulder, arriving at 0.27 rad/s, travels in one period, so that bounds that forgot the
+    velocity would fail here (with the default margin: +9.998e-4 rad).
     """
     q_d = icub.standing_configuration(BOTH).copy()
     q_d[icub.model.joints[icub.joint_id("l_elbow")].idx_q] = 0.0
     today = wbc.momentum_balance(icub, BOTH, q_desired=q_d)
     monitor, fell, _, _ = run_loop(icub, today, 1.0)
     assert monitor.position_margin_min < -0.04 and fell == ""  # the premise
-    ctrl = wbc.momentum_balance(icub, BOTH, q_desired=q_d, joint_limits=True)
+    ctrl = wbc.momentum_balance(
+        icub, BOTH, q_desired=q_d, joint_limits=True, joint_limit_margin=1e-5
+    )
     assert ctrl.backend == "python"
     monitor, fell, statuses, com_error = run_loop(icub, ctrl, 1.0)
     assert monitor.position_margin_min >= 0.0

@@ -144,6 +144,7 @@ class _ContactSet:
             n_contacts=len(contacts),
             torque_limits=old.torque_limits,
             n_joint_rows=old.n_joint_rows,
+            correction_weight=old.correction_weight,
             regularization=old.regularization,
             soft_weight=old.soft_weight,
             max_iter=old.hard.max_iter,
