@@ -9,7 +9,7 @@ import wbc
 from wbc.analysis.linearization import linearize
 from wbc.exceptions import ConfigError, InvalidParameter
 from wbc.experiments.outcomes import FallDetector, LimitMonitor
-from wbc.qp.contact_wrench_qp import OK
+from wbc.qp.contact_wrench_qp import OK, SOFT
 
 BOTH = ("l_sole", "r_sole")
 
@@ -69,6 +69,28 @@ def test_an_active_row_is_met_by_a_null_space_torque_that_keeps_momentum_and_con
     np.testing.assert_allclose(state.J @ acc_free + state.Jdot_v, 0.0, atol=1e-5)
     # it was the correction that did it, not a change of f alone
     assert np.abs(res.torque_correction).max() > 1e-3
+
+
+def test_the_soft_fallback_keeps_the_joint_rows_hard(icub):
+    """A momentum rate the contacts cannot give (pulling the robot up, Ḣ*_z = −2 m g) and an
+    active joint row: the soft problem gives up the momentum, not the row."""
+    ctrl = wbc.momentum_balance(icub, BOTH, joint_limits=True, joint_acceleration_limit=1e4)
+    q, v = ctrl.q_desired.copy(), np.zeros(icub.nv)
+    phi, t0, null, _ = tick_pieces(ctrl, q, v)
+    state = ctrl.state
+    rows = ctrl._joint_rows(state, phi, t0, null)
+    upper = rows.upper.copy()
+    j = 16
+    upper[j] += -3.0 - ctrl.last_joint_bounds.upper[j]  # a_hi = −3 rad/s² (at rest: ≈ 0)
+    bound = type(rows)(rows.wrench_map, null, rows.correction_map, rows.lower, upper)
+    pull = np.array([0.0, 0.0, 2 * icub.mass * icub.gravity[2], 0.0, 0.0, 0.0])
+    rhs = pull - state.gravity_wrench
+    res = ctrl.qp.solve(phi, t0, state.wrench_map, rhs, state.contact_rotations, None, bound)
+    assert res.status == SOFT
+    tau = phi @ res.f + t0 + res.torque_correction
+    acc = accelerations_by_aba(icub, q, v, tau, state, res.f)[icub.actuated_v]
+    assert acc[j] <= -3.0 + 1e-5  # the row held (tolerance as above)
+    assert (state.wrench_map @ res.f)[2] > rhs[2] + 1.0  # the momentum did not
 
 
 def test_inactive_rows_change_nothing(icub):
