@@ -79,18 +79,24 @@ def test_the_soft_fallback_keeps_the_joint_rows_hard(icub):
     phi, t0, null, _ = tick_pieces(ctrl, q, v)
     state = ctrl.state
     rows = ctrl._joint_rows(state, phi, t0, null)
-    upper = rows.upper.copy()
-    j = 16
-    upper[j] += -3.0 - ctrl.last_joint_bounds.upper[j]  # a_hi = −3 rad/s² (at rest: ≈ 0)
-    bound = type(rows)(rows.wrench_map, null, rows.correction_map, rows.lower, upper)
     pull = np.array([0.0, 0.0, 2 * icub.mass * icub.gravity[2], 0.0, 0.0, 0.0])
-    rhs = pull - state.gravity_wrench
-    res = ctrl.qp.solve(phi, t0, state.wrench_map, rhs, state.contact_rotations, None, bound)
+    args = (phi, t0, state.wrench_map, pull - state.gravity_wrench, state.contact_rotations)
+
+    def joint_accelerations(res):
+        tau = phi @ res.f + t0 + res.torque_correction
+        return accelerations_by_aba(icub, q, v, tau, state, res.f)[icub.actuated_v]
+
+    wide = ctrl.qp.solve(*args, None, rows)  # a_max = 1e4: no row active
+    assert wide.status == SOFT
+    j = 16
+    target = joint_accelerations(wide)[j] - 3.0
+    upper = rows.upper.copy()
+    upper[j] += target - ctrl.last_joint_bounds.upper[j]  # a_hi = 3 rad/s² below it
+    bound = type(rows)(rows.wrench_map, null, rows.correction_map, rows.lower, upper)
+    res = ctrl.qp.solve(*args, None, bound)
     assert res.status == SOFT
-    tau = phi @ res.f + t0 + res.torque_correction
-    acc = accelerations_by_aba(icub, q, v, tau, state, res.f)[icub.actuated_v]
-    assert acc[j] <= -3.0 + 1e-5  # the row held (tolerance as above)
-    assert (state.wrench_map @ res.f)[2] > rhs[2] + 1.0  # the momentum did not
+    assert joint_accelerations(res)[j] == pytest.approx(target, abs=1e-5)  # as above
+    assert (state.wrench_map @ res.f)[2] > args[3][2] + 1.0  # the momentum is not met
 
 
 def test_inactive_rows_change_nothing(icub):
