@@ -267,6 +267,7 @@ def test_the_swing_references_keep_a_continuous_velocity():
     velocity = np.array([0.0, 0.0, -APPROACH_SPEED])
     stop = StoppingReference(final, velocity, 2.0, SPEED_RAMP)
     p, v, a = stop.sample(2.0)
+    np.testing.assert_allclose(p.translation, final.translation, atol=1e-15)
     np.testing.assert_allclose(v[:3], velocity, atol=1e-15)
     np.testing.assert_allclose(a[:3], -velocity / SPEED_RAMP, atol=1e-12)
     p_end, v_end, a_end = stop.sample(2.0 + SPEED_RAMP + 0.5)
