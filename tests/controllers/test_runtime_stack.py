@@ -316,3 +316,81 @@ def test_readme_snippet_runs_and_prints_what_it_says() -> None:
         exec(compile(code, "README.md", "exec"), {})
     # "python" with or without the compiled kernels: the first change moves to the Python tick
     assert out.getvalue().strip() == output.strip()
+
+
+@pytest.mark.parametrize("stance", [("l_sole", "r_sole"), ("l_sole",)])
+def test_a_tracked_frame_gets_its_acceleration_and_the_feet_theirs(
+    icub: wbc.Robot, over_left: np.ndarray, stance: tuple[str, ...]
+) -> None:
+    """``FrameTask(tracking_kp=)``: the torques and the QP's wrenches give the measured frame
+    ẍ = ẍ^d + K_d (ẋ^d − ẋ) + K_p (x^d ⊖ x) and the stance feet zero acceleration.
+
+    Checked with Pinocchio's forward dynamics (ABA with the contact wrenches as external
+    forces), independently of the torque map's algebra, at a moving state off the reference;
+    the hand task's rows are six and iCub has 23 actuated joints, so both are exactly met
+    (round-off of the damped pseudo-inverses, λ² = 1e-10 against Gram entries ≈ 1: 1e-6).
+    """
+    model = icub.model
+    ctrl = wbc.momentum_balance(icub, stance, q_desired=over_left, backend="python")
+    task = FrameTask(icub, "r_hand", mask="all", kp=100.0, tracking_kp=400.0, name="hand")
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, over_left)
+    hand = data.oMf[task.frame_id]
+    task.set_target(pin.SE3(hand.rotation, hand.translation + np.array([0.03, 0.0, 0.02])))
+    ctrl.compute(0.0, over_left, np.zeros(icub.nv))
+    ctrl.add_task(task)
+    rng = np.random.default_rng(3)
+    v = np.zeros(icub.nv)
+    v[6:] = 0.05 * rng.standard_normal(icub.na)
+    q = pin.integrate(model, over_left, 0.01 * v)
+    for k in range(1, 30):
+        tau = ctrl.compute(k * DT, q, v)
+    assert ctrl.status.qp_status == "OK"
+    f = ctrl.status.wrenches
+    # forward dynamics with the feet's wrenches (LOCAL_WORLD_ALIGNED at the sole frames)
+    pin.forwardKinematics(model, data, q, v)
+    pin.updateFramePlacements(model, data)
+    pin.computeJointJacobians(model, data, q)
+    torque = np.zeros(icub.nv)
+    torque[6:] = tau
+    for k, name in enumerate(stance):
+        jac = pin.getFrameJacobian(model, data, icub.frame_id(name), pin.LOCAL_WORLD_ALIGNED)
+        torque += jac.T @ f[6 * k : 6 * k + 6]
+    a = pin.aba(model, data, q, v, torque)
+    pin.forwardKinematics(model, data, q, v, a)
+    pin.updateFramePlacements(model, data)
+
+    def acceleration(fid: int) -> np.ndarray:
+        return pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
+
+    for name in stance:
+        np.testing.assert_allclose(acceleration(icub.frame_id(name)), 0.0, atol=1e-6)
+    placement = data.oMf[task.frame_id]
+    velocity = pin.getFrameVelocity(model, data, task.frame_id, pin.LOCAL_WORLD_ALIGNED).vector
+    a_star = (
+        task.reference_acceleration
+        + task.tracking_kd * (task.reference_velocity - velocity)
+        + task.tracking_kp * FrameTask.placement_error(task.reference, placement)
+    )
+    assert np.linalg.norm(a_star) > 1.0  # a real demand, not zero = zero
+    np.testing.assert_allclose(
+        acceleration(task.frame_id), a_star, atol=1e-6 * np.linalg.norm(a_star) + 1e-8
+    )
+    # the same task without tracking_kp leaves the hand to the posture: not a_star
+    plain = wbc.momentum_balance(icub, stance, q_desired=over_left, backend="python")
+    untracked = FrameTask(icub, "r_hand", mask="all", kp=100.0, name="hand")
+    untracked.set_target(task.target)
+    plain.compute(0.0, over_left, np.zeros(icub.nv))
+    plain.add_task(untracked)
+    for k in range(1, 30):
+        tau_plain = plain.compute(k * DT, q, v)
+    assert np.abs(tau_plain - tau).max() > 0.1
+
+
+def test_tracking_gains_are_checked(icub: wbc.Robot) -> None:
+    with pytest.raises(WbcError):
+        FrameTask(icub, "r_hand", tracking_kp=-1.0)
+    with pytest.raises(InvalidParameter):
+        FrameTask(icub, "r_hand", tracking_kd=10.0)
+    task = FrameTask(icub, "r_hand", tracking_kp=400.0)
+    assert task.tracking_kd == pytest.approx(40.0)

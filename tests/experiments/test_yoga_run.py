@@ -13,15 +13,6 @@ from wbc.model import robot_spec
 EXAMPLE = Path(__file__).parents[2] / "examples" / "humanoid_icub_yoga.py"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="#15, not met yet: the sequence completes (touchdown sensed at 10.4 s, done at "
-    "13.9 s, every QP OK, no fall, slip 0.04 mm, CoM RMS 0.02 mm, torque jump at the switches "
-    "2.9 N·m against the limit 2), but the swing foot is tracked to 16 mm RMS (limit 5 mm: the "
-    "joints follow q^d to 1-2 degrees, which is 1-3 cm at the foot; the frame task shapes q^d "
-    "only). "
-    "Remove this marker when it meets them",
-)
 def test_shortened_yoga_on_the_left_foot_meets_the_acceptance_limits():
     """One side, two postures, shortened timings: the sequence completes through the
     measured touchdown, with the issue's limits (no FAILED QP, SOFT on ≤ 0.1 % of the

@@ -87,7 +87,16 @@ APPROACH_SPEED = 0.01
 #: time [s] (the foot's reference velocity stays continuous: a step of 1 cm/s in one tick is
 #: a spike of 10 m/s² in q̈^d, hence in the angular momentum rate asked of the stance foot).
 SPEED_RAMP = 0.05
+#: After the target has stopped, the contact is added this much later [s]: the frame task's
+#: reference (its critically damped filter, K_p = 100 1/s²) comes to rest too, so that the
+#: foot's row added to the kinematic stack finds q^d's foot at rest (a moving one is stopped
+#: in one tick: a spike in q̈^d).
+ARRIVAL_SETTLE = 0.2
 SWING_TASK = "swing"
+SWING_TRACKING_KP = 400.0
+"""K_p [1/s²] of the swing foot's tracking at the dynamic level (``FrameTask(tracking_kp=)``;
+K_d critically damped, 40 1/s): the frame task alone shapes q^d, which the joints follow to
+1–2°, 1–3 cm at the foot."""
 
 
 @dataclass(frozen=True)
@@ -409,7 +418,7 @@ class YogaBehavior:
             State(
                 f"load_{swing}",
                 lambda t: self._load(t, swing),
-                [Transition("", after(SPEED_RAMP + ramp))],
+                [Transition("", after(SPEED_RAMP + ARRIVAL_SETTLE + ramp))],
             ),
             State(
                 f"com_to_middle_{side}",
@@ -464,7 +473,7 @@ class YogaBehavior:
             if self._make_task is None:
                 from ..tasks import FrameTask
 
-                self._make_task = FrameTask
+                self._make_task = partial(FrameTask, tracking_kp=SWING_TRACKING_KP)
             frame = self.robot.contact(self._swing).frame
             task = self._make_task(self.robot, frame, name=SWING_TASK)
             placement, velocity, acceleration = reference.sample(t)
@@ -502,7 +511,7 @@ class YogaBehavior:
         if self._swing_ref is not None:
             target, velocity, _ = self._swing_ref.sample(t)
             self._swing_ref = StoppingReference(target, velocity[:3].copy(), t, SPEED_RAMP)
-            start = t + SPEED_RAMP
+            start = t + SPEED_RAMP + ARRIVAL_SETTLE
         self._contact(start, "add", swing)
 
     def _stop_swing(self, transition_time: float) -> None:

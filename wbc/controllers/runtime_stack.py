@@ -48,7 +48,7 @@ from ..exceptions import (
     require_number,
     require_positive,
 )
-from ..model.centroidal import CentroidalState
+from ..model.centroidal import CentroidalState, solve_spd
 from ..qp.contact_wrench_qp import ContactWrenchQP
 from ..references.com_trajectories import MinimumJerk
 from ..tasks.feet_fixed import feet_fixed_momentum_map
@@ -58,6 +58,7 @@ if TYPE_CHECKING:
     from .momentum_balance_controller import MomentumBalanceController
 
 TRANSITION_KINDS = ("add", "remove")
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 GRAVITY = 9.81
 """g [m/s²] for the robot's weight m g, the scale of the normal-force bounds."""
 FREE_FACTOR = 10.0
@@ -483,6 +484,64 @@ class RuntimeStack:
             a_star[rows] = -HOLD_KD * velocity - HOLD_KP * err
         return cs.buffers.lam_pinv @ a_star
 
+    def _track_frames(
+        self, cs: _ContactSet, phi: np.ndarray, t0: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(Φ', t₀'): the frame tasks with ``tracking_kp`` tracked by the torque map too.
+
+        For the stacked rows of those tasks (frames that are not active contacts, masked
+        axes, LOCAL_WORLD_ALIGNED), J_s, the measured frames are asked for
+        a* = ẍ^d + K_d (ẋ^d − J_s ν) + K_p (x^d ⊖ x), the reference (x^d, ẋ^d, ẍ^d) being the
+        task's own (what the kinematic stack tracks). With τ(f) = Φ f + t₀ the contacts'
+        map, the frames' accelerations are ẍ_s = Λ_s τ + J_s M⁻¹ (J_cᵀ f − h) + J̇_s ν
+        (Λ_s = J_s M⁻¹ B) = G f + g₀ + J̇_s ν. The correction τ' = τ + N_Λ P (a* − J̇_s ν −
+        G f − g₀), P = W Aᵀ (A W Aᵀ + λ² I)⁻¹ with A = Λ_s N_Λ and W = M̄_a (as Λ⁺), meets
+        them in the contacts' null space: the contacts' accelerations and the momentum rate
+        (X f) are unchanged, and the posture keeps the directions the tasks leave. The result
+        is still affine in f, so the QP (and its torque cost) sees the corrected map.
+        """
+        from .momentum_balance_controller import PINV_DAMPING  # (imports this module)
+
+        state, ctrl = cs.state, self.ctrl
+        frames = {c.frame_id for c in state.contacts}
+        tasks = [
+            task
+            for task in self.tasks.values()
+            if task.tracking_kp is not None
+            and task.reference is not None
+            and task.frame_id not in frames
+        ]
+        if not tasks:
+            return phi, t0
+        model, data = state.model, state.data
+        jac, rhs = [], []
+        for task in tasks:
+            fid, mask = task.frame_id, task.mask
+            j_full = pin.getFrameJacobian(model, data, fid, _LWA)
+            jdot_v = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).vector
+            err = FrameTask.placement_error(task.reference, data.oMf[fid])
+            a_star = (
+                task.reference_acceleration
+                + task.tracking_kd * (task.reference_velocity - j_full @ state.v)
+                + task.tracking_kp * err
+            )
+            jac.append(j_full[mask])
+            rhs.append((a_star - jdot_v)[mask])
+        j_s, r = np.vstack(jac), np.concatenate(rhs)
+        jm = j_s @ state.mass_matrix_inverse()
+        lam_s = jm[:, ctrl._act_cols]
+        null = cs.buffers.null
+        a = lam_s @ null
+        m_bar = state.block_diagonal()[0]
+        w = m_bar if ctrl._all_actuated else m_bar[ctrl._act_grid]
+        aw = a @ w
+        gram = aw @ a.T
+        gram.flat[:: gram.shape[0] + 1] += PINV_DAMPING
+        gain = null @ solve_spd(gram, aw).T  # N_Λ P, (na, m)
+        g = lam_s @ phi + jm @ state.J.T
+        g0 = lam_s @ t0 - jm @ state.h
+        return phi - gain @ g, t0 + gain @ (r - g0)
+
     # ---------------------------------------------------------------- tick
     def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The controller's tick with the run-time stack (see the module docstring)."""
@@ -524,9 +583,15 @@ class RuntimeStack:
         phi, t0, consistency = ctrl._torque_map(cs.state, q, v, cs.buffers)
         if bounds:
             t0 = t0 + self._foot_hold(cs, contacts, bounds)
+        if consistency is None:
+            phi, t0 = self._track_frames(cs, phi, t0)
         if blend is not None and without is not None:
             s = blend[1]
-            phi_w, t0_w, _ = ctrl._torque_map(without.state, q, v, without.buffers)
+            phi_w, t0_w, consistency_w = ctrl._torque_map(without.state, q, v, without.buffers)
+            if consistency_w is None:
+                # a task on the blended contact's frame is tracked in the "without" map only:
+                # its tracking fades in (remove) or out (add) with the blend
+                phi_w, t0_w = self._track_frames(without, phi_w, t0_w)
             cols = np.concatenate(
                 [np.arange(6 * k, 6 * k + 6) for k, c in enumerate(contacts) if c != blend[0]]
             )

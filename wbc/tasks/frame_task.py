@@ -81,6 +81,12 @@ class FrameTask:
         kp: K_p of the reference filter [1/s²], ≥ 0.
         kd: K_d [1/s], ≥ 0; None: critically damped, 2 √K_p.
         name: The task's name in the controller (default: ``frame``).
+        tracking_kp: K_p [1/s²] of the task's tracking at the dynamic level too (None, the
+            default: the task shapes the reference q^d only). With it the controller's torque
+            map asks the *measured* frame for ẍ = ẍ^d + K_d (ẋ^d − ẋ) + K_p (x^d ⊖ x) in
+            the null space of the contacts, above the posture
+            (:meth:`wbc.controllers.runtime_stack.RuntimeStack.compute`).
+        tracking_kd: Its K_d [1/s]; None: critically damped, 2 √K_p.
 
     Attributes:
         dim: Number of selected rows.
@@ -101,6 +107,8 @@ class FrameTask:
         kp: float = 100.0,
         kd: float | None = None,
         name: str | None = None,
+        tracking_kp: float | None = None,
+        tracking_kd: float | None = None,
     ) -> None:
         self.robot = robot
         self.frame = frame
@@ -109,6 +117,16 @@ class FrameTask:
         self.dim = int(self.mask.sum())
         self.kp = _gain("kp", kp)
         self.kd = 2.0 * math.sqrt(self.kp) if kd is None else _gain("kd", kd)
+        self.tracking_kp = None if tracking_kp is None else _gain("tracking_kp", tracking_kp)
+        if tracking_kd is not None and tracking_kp is None:
+            raise InvalidParameter("tracking_kd", tracking_kd, "needs tracking_kp")
+        self.tracking_kd = (
+            None
+            if self.tracking_kp is None
+            else 2.0 * math.sqrt(self.tracking_kp)
+            if tracking_kd is None
+            else _gain("tracking_kd", tracking_kd)
+        )
         if name is None:
             name = frame
         if not isinstance(name, str) or not name:
