@@ -43,7 +43,8 @@ def test_bench_quick_reports_every_field(tmp_path, capsys, robot):
         result[f"stage_{k}_median_us"] for k in ("dynamics", "assembly", "qp", "torque_map")
     )
     assert 0.5 * result["tick_median_us"] < stages < 1.5 * result["tick_median_us"]
-    assert "controller tick" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "controller tick" in printed
     # the backends in use are reported; with the kernels installed, the C++ floor too
     assert result["backend"] in ("kernel", "python")
     assert result["sim_backend"] in ("kernel", "python")
@@ -61,6 +62,14 @@ def test_bench_quick_reports_every_field(tmp_path, capsys, robot):
     else:
         assert "wbc[mujoco]" in result["mujoco"]
         assert math.isnan(result["sim_mujoco_step_us"])
+    # TSID side by side (wbc.experiments.tsid_comparison): timed, or skipped saying why
+    tsid_keys = ("tsid_tick_median_us", "tsid_wbc_tick_median_us", "tsid_over_wbc")
+    if result["tsid"].startswith("skipped: "):
+        assert all(math.isnan(result[key]) for key in tsid_keys)
+    else:
+        assert result["tsid"].startswith("tsid ")
+        assert all(math.isfinite(result[key]) and result[key] > 0 for key in tsid_keys)
+    assert "TSID" in printed
 
 
 def test_bench_without_mujoco_skips_the_side_by_side_with_a_message(monkeypatch):

@@ -10,6 +10,10 @@ in blocks of :data:`BLOCK` periods, each engine on the states of its own closed 
 robot, controller and CoM reference, same period index: MuJoCo's soft soles sit ≈ 0.1 mm
 into the ground, so the embedded simulator's states would give it partial contacts), and the
 closed loop is run in both.
+
+With ``tsid`` importable, TSID's tick is timed beside wbc's on the same recorded states,
+interleaved the same way (:mod:`wbc.experiments.tsid_comparison`); otherwise the comparison
+is skipped and says why.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from ..model.loading import load_robot
 from ..qp.proxqp_solver import ProxQPSolver
 from ..references.com_trajectories import Sinusoid
 from ..simulation.simulator import Simulator
+from .tsid_comparison import compare_with_tsid
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 STAGES = ("dynamics", "assembly", "qp", "torque_map")
@@ -56,7 +61,12 @@ def run_benchmark(
     Returns:
         A flat dict; the keys of ``wbc bench --json`` (``tick_median_us``,
         ``floor_median_us``, ``sim_rigid_step_us``, ``sim_frictional_step_us``,
-        ``realtime_factor``, ``linearize_s``, ...).
+        ``realtime_factor``, ``linearize_s``, ...), and TSID's side by side: ``tsid`` (its
+        version, or ``"skipped: ..."`` with the reason), ``tsid_tick_median_us``,
+        ``tsid_wbc_tick_median_us`` (wbc's tick in the same interleaving),
+        ``tsid_over_wbc``, ``tsid_torque_relative_difference``, ``tsid_cone_violation``
+        and ``tsid_wbc_cone_violation`` (NaN when skipped; see
+        :func:`wbc.experiments.tsid_comparison.compare_with_tsid`).
     """
     n = 100 if quick else 2000
     robot = load_robot(robot_name, geometry=False)
@@ -130,6 +140,7 @@ def run_benchmark(
     stage_arr = np.array(stages)
     if reference is None:
         python_ticks = ticks
+    versus_tsid = compare_with_tsid(robot, feet, states, Sinusoid(), block=BLOCK)
 
     def sim_steps(kind: str, backend: str = "auto") -> list[float]:
         """Time ``actuate`` alone, in closed loop (the controller's time is excluded)."""
@@ -195,7 +206,7 @@ def run_benchmark(
         "realtime_factor": rtf,
         **side_by_side,
         "linearize_s": lin.elapsed,
-        "tsid": _tsid_status(),
+        **versus_tsid,
     }
     return out
 
@@ -258,15 +269,6 @@ def _engines_side_by_side(
     }
 
 
-def _tsid_status() -> str:
-    """Whether TSID can be compared here (the PyPI tsid 1.10.0 wheel fails with pin 4.1.0)."""
-    try:
-        import tsid  # noqa: F401
-    except Exception as err:  # any import failure: missing, or an ABI mismatch
-        return f"not available ({type(err).__name__})"
-    return "importable (comparison not implemented yet)"
-
-
 def _mujoco_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
     if not result["mujoco"].startswith("mujoco "):
         return [("MuJoCo side by side", f"skipped: mujoco {result['mujoco']}")]
@@ -278,6 +280,23 @@ def _mujoco_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
             f"(ratio {result['sim_frictional_over_mujoco']:.2f})",
         ),
         ("closed loop real-time factor (MuJoCo)", f"{result['realtime_factor_mujoco']:.2f}"),
+    ]
+
+
+def _tsid_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
+    if result["tsid"].startswith("skipped"):
+        return [("TSID side by side", result["tsid"])]
+    return [
+        (
+            f"TSID / wbc tick (interleaved, {result['tsid']})",
+            f"{result['tsid_tick_median_us']:.0f} / {result['tsid_wbc_tick_median_us']:.0f} µs "
+            f"(TSID {result['tsid_over_wbc']:.2f}× wbc)",
+        ),
+        (
+            "  torques' relative difference / worst cone row TSID, wbc",
+            f"{result['tsid_torque_relative_difference']:.2f} / "
+            f"{result['tsid_cone_violation']:.2g}, {result['tsid_wbc_cone_violation']:.2g}",
+        ),
     ]
 
 
@@ -322,7 +341,7 @@ def format_benchmark(result: dict[str, Any]) -> str:
         ("closed loop real-time factor (frictional)", f"{result['realtime_factor']:.2f}"),
         *_mujoco_rows(result),
         ("linearization", f"{result['linearize_s']:.2f} s"),
-        ("TSID", result["tsid"]),
+        *_tsid_rows(result),
     ]
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
