@@ -2,11 +2,13 @@
 not importable (CI), and, where it is, a comparison on the same states whose torques keep the
 feet's wrenches admissible. The wrench check itself is checked against wbc's QP here."""
 
+import copy
 import math
 import sys
 import types
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from wbc import load_robot
@@ -84,10 +86,26 @@ def test_induced_wrenches_are_the_wrenches_wbc_chose(icub, recorded):
     a bound is κ(J M⁻¹ Jᵀ) ε ‖f‖ ≈ 1e4 · 2e-16 · 140 ≈ 3e-10 N plus Λ⁺'s damping 1e-10
     against Λ Λᵀ's entries ≥ 10 (≈ 1e-9 relative): 1e-8 N.
     """
-    _, states, torques, wrenches = recorded
+    controller, states, torques, wrenches = recorded
     for (_, q, v), tau, f in zip(states[::10], torques[::10], wrenches[::10], strict=True):
         induced = induced_contact_wrenches(icub, FEET, q, v, tau)
         np.testing.assert_allclose(induced, f, rtol=0, atol=1e-8)
+    # the recorded feet barely move (J̇ν ≈ 0): a state whose joints move at ≈ 1 rad/s with the
+    # feet still (ν in the null space of J) checks the drift term and the velocity terms of h
+    t, q, _ = states[-1]
+    data = icub.model.createData()
+    pin.computeJointJacobians(icub.model, data, q)
+    pin.updateFramePlacements(icub.model, data)
+    J = np.vstack(
+        [pin.getFrameJacobian(icub.model, data, icub.contact(c).frame_id, pin.LOCAL) for c in FEET]
+    )
+    null = np.linalg.svd(J)[2][J.shape[0] :].T
+    v = null @ np.random.default_rng(0).standard_normal(null.shape[1])
+    v /= np.abs(v).max()
+    controller = copy.deepcopy(controller)
+    tau = controller.compute(t, q, v)
+    induced = induced_contact_wrenches(icub, FEET, q, v, tau)
+    np.testing.assert_allclose(induced, controller.status.wrenches, rtol=0, atol=1e-8)
 
 
 def test_cone_violation_is_positive_exactly_outside_the_cone(icub, recorded):
