@@ -6,6 +6,7 @@ import copy
 import math
 import sys
 import types
+from importlib import metadata
 
 import numpy as np
 import pinocchio as pin
@@ -68,7 +69,7 @@ def test_a_tsid_that_cannot_build_the_formulation_is_skipped_too(monkeypatch, ic
     monkeypatch.setitem(sys.modules, "tsid", broken)
     result = compare_with_tsid(icub, FEET, recorded[1], Sinusoid())
     _assert_skipped(result)
-    assert "could not be built (RuntimeError: bindings built against" in result["tsid"]
+    assert "could not be built or solved (RuntimeError: bindings built against" in result["tsid"]
 
 
 def test_no_states_or_no_block_is_refused(icub, recorded):
@@ -122,10 +123,10 @@ def test_cone_violation_is_positive_exactly_outside_the_cone(icub, recorded):
 def test_tsid_on_the_same_states_balances_within_the_cone(icub, recorded):
     """With TSID importable (/work/venv_tsid, or ../shared/scripts/build-tsid): finite
     numbers, and TSID's torques induce admissible wrenches on the sampled states."""
-    tsid = pytest.importorskip("tsid")
+    pytest.importorskip("tsid")
     _, states, _, _ = recorded
     result = compare_with_tsid(icub, FEET, states, Sinusoid(), block=10)
-    assert result["tsid"].startswith(f"tsid {tsid.__version__}"), result["tsid"]
+    assert result["tsid"].startswith(f"tsid {metadata.version('tsid')} "), result["tsid"]
     assert "not optimal" not in result["tsid"]
     for key in ("tsid_tick_median_us", "tsid_wbc_tick_median_us", "tsid_over_wbc"):
         assert math.isfinite(result[key]) and result[key] > 0, key

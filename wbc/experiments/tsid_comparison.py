@@ -58,6 +58,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
+from importlib import metadata
 from typing import Any
 
 import numpy as np
@@ -96,6 +97,14 @@ _KEYS = (
     "tsid_cone_violation",
     "tsid_wbc_cone_violation",
 )
+
+
+def _version(tsid: Any) -> str:
+    """TSID's version: its bindings have no ``__version__``, its distribution has one."""
+    try:
+        return str(getattr(tsid, "__version__", None) or metadata.version("tsid"))
+    except metadata.PackageNotFoundError:
+        return "(version unknown)"
 
 
 def skipped(reason: str) -> dict[str, Any]:
@@ -284,7 +293,8 @@ def compare_with_tsid(
 
     Returns:
         ``tsid``: ``"tsid VERSION (...)"`` or ``"skipped: ..."`` with the reason (not
-        importable, or the formulation could not be built: the exception's type and message).
+        importable, or the formulation could not be built or failed on the first states: the
+        exception's type and message).
         ``tsid_tick_median_us`` and ``tsid_wbc_tick_median_us``: the medians of both ticks
         [µs]; ``tsid_over_wbc``: their ratio. ``tsid_torque_relative_difference``: median of
         ‖τ_TSID − τ_wbc‖ / ‖τ_wbc‖ over :data:`CHECKED_STATES` states. ``tsid_cone_violation``
@@ -306,11 +316,14 @@ def compare_with_tsid(
     controller = momentum_balance(robot, feet, com_reference=com_reference, welded=False)
     try:
         peer = TsidBalance(tsid, controller)
+        for t, q, v in states[:WARMUP]:
+            peer.tick(t, q, v)
     except Exception as err:  # TSID's bindings raise plain RuntimeError / ArgumentError
-        return skipped(f"the TSID formulation could not be built ({type(err).__name__}: {err})")
+        return skipped(
+            f"the TSID formulation could not be built or solved ({type(err).__name__}: {err})"
+        )
     for t, q, v in states[:WARMUP]:
         controller.compute(t, q, v)
-        peer.tick(t, q, v)
 
     picks = set(np.linspace(0, len(states) - 1, min(CHECKED_STATES, len(states))).astype(int))
     torques: dict[int, list[np.ndarray]] = {int(i): [] for i in picks}
@@ -339,7 +352,7 @@ def compare_with_tsid(
             out.append(cone_violation(controller, q, wrenches))
     tsid_us = float(np.median(tsid_times)) * 1e6
     wbc_us = float(np.median(wbc_times)) * 1e6
-    status = f"tsid {tsid.__version__} (SolverHQuadProgFast) against wbc's {controller.backend}"
+    status = f"tsid {_version(tsid)} (SolverHQuadProgFast) against wbc's {controller.backend}"
     if peer.not_optimal:
         status += f"; {peer.not_optimal} of {len(tsid_times)} TSID solves not optimal"
     return {
