@@ -287,15 +287,19 @@ def _tsid_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
     if result["tsid"].startswith("skipped"):
         return [("TSID side by side", result["tsid"])]
     return [
+        ("TSID side by side", result["tsid"]),
         (
-            f"TSID / wbc tick (interleaved, {result['tsid']})",
+            "  TSID / wbc tick (interleaved, same states)",
             f"{result['tsid_tick_median_us']:.0f} / {result['tsid_wbc_tick_median_us']:.0f} µs "
-            f"(TSID {result['tsid_over_wbc']:.2f}× wbc)",
+            f"(ratio {result['tsid_over_wbc']:.2f})",
         ),
         (
-            "  torques' relative difference / worst cone row TSID, wbc",
-            f"{result['tsid_torque_relative_difference']:.2f} / "
-            f"{result['tsid_cone_violation']:.2g}, {result['tsid_wbc_cone_violation']:.2g}",
+            "  torques' relative difference (median)",
+            f"{result['tsid_torque_relative_difference']:.2f}",
+        ),
+        (
+            "  worst contact-wrench row TSID / wbc (≤ 0: admissible)",
+            f"{result['tsid_cone_violation']:.2g} / {result['tsid_wbc_cone_violation']:.2g}",
         ),
     ]
 
