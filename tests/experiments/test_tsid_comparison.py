@@ -135,6 +135,10 @@ def test_tsid_on_the_same_states_balances_within_the_cone(icub, recorded):
     )
     # different costs, same job: the torques differ, but not by more than their size
     assert 0 < result["tsid_torque_relative_difference"] < 1
+    # ... while the CoM accelerations they induce agree: wbc's momentum task is hard, TSID's
+    # CoM task yields to the posture by its weight 1e-3 (measured 5e-4 to 4e-3 g over the
+    # benchmark's 2 s; halving TSID's torques gives 0.14 g)
+    assert result["tsid_com_acceleration_difference"] < 0.01
     # TSID's corner forces in its pyramid make wbc's rows except torsion |τ_z| ≤ μ_t f_z
     # (module docstring), which a quasi-static stance does not load; the QP solves to ~1e-9
     assert result["tsid_cone_violation"] < 1e-6

@@ -64,7 +64,8 @@ def run_benchmark(
         ``realtime_factor``, ``linearize_s``, ...), and TSID's side by side: ``tsid`` (its
         version, or ``"skipped: ..."`` with the reason), ``tsid_tick_median_us``,
         ``tsid_wbc_tick_median_us`` (wbc's tick in the same interleaving),
-        ``tsid_over_wbc``, ``tsid_torque_relative_difference``, ``tsid_cone_violation``
+        ``tsid_over_wbc``, ``tsid_torque_relative_difference``,
+        ``tsid_com_acceleration_difference``, ``tsid_cone_violation``
         and ``tsid_wbc_cone_violation`` (NaN when skipped; see
         :func:`wbc.experiments.tsid_comparison.compare_with_tsid`).
     """
@@ -296,6 +297,10 @@ def _tsid_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
         (
             "  torques' relative difference (median)",
             f"{result['tsid_torque_relative_difference']:.2f}",
+        ),
+        (
+            "  CoM accelerations' difference (median)",
+            f"{result['tsid_com_acceleration_difference']:.1e} g",
         ),
         (
             "  worst contact-wrench row TSID / wbc (≤ 0: admissible)",

@@ -43,7 +43,8 @@ q_desired. wbc solves a QP over the contact wrenches only (the momentum task Ḣ
 angular part with its integral), its torques minimise ‖τ‖², the posture acts in the contacts'
 null space, and its ``default`` law's postural reference follows the CoM reference. So the
 torques differ (reported as their relative difference) while both keep the feet's wrenches
-admissible, which :func:`compare_with_tsid` checks on the wrenches the torques induce.
+admissible and accelerate the CoM alike, which :func:`compare_with_tsid` checks on the
+wrenches the torques induce.
 
 **The timed tick.** TSID: sample the CoM reference and set it, ``computeProblemData`` (which
 runs Pinocchio's computeAllTerms and the tasks), ``solve`` and ``getActuatorForces``, i.e.
@@ -94,6 +95,7 @@ _KEYS = (
     "tsid_wbc_tick_median_us",
     "tsid_over_wbc",
     "tsid_torque_relative_difference",
+    "tsid_com_acceleration_difference",
     "tsid_cone_violation",
     "tsid_wbc_cone_violation",
 )
@@ -297,10 +299,13 @@ def compare_with_tsid(
         exception's type and message).
         ``tsid_tick_median_us`` and ``tsid_wbc_tick_median_us``: the medians of both ticks
         [µs]; ``tsid_over_wbc``: their ratio. ``tsid_torque_relative_difference``: median of
-        ‖τ_TSID − τ_wbc‖ / ‖τ_wbc‖ over :data:`CHECKED_STATES` states. ``tsid_cone_violation``
-        and ``tsid_wbc_cone_violation``: the largest :func:`cone_violation` of the wrenches
-        each controller's torques induce on those states (:func:`induced_contact_wrenches`).
-        All NaN when skipped.
+        ‖τ_TSID − τ_wbc‖ / ‖τ_wbc‖ over :data:`CHECKED_STATES` states. On the same states,
+        from the wrenches each controller's torques induce (:func:`induced_contact_wrenches`):
+        ``tsid_com_acceleration_difference``, the median of ‖ẍ_com^TSID − ẍ_com^wbc‖ / g
+        (= ‖Σf^TSID − Σf^wbc‖ / (m g): both track the same CoM reference with the same
+        gains, so this is small where the torques do the same job); ``tsid_cone_violation``
+        and ``tsid_wbc_cone_violation``, their largest :func:`cone_violation`. All NaN when
+        skipped.
 
     Raises:
         InvalidParameter: No recorded state, or ``block`` < 1.
@@ -342,14 +347,20 @@ def compare_with_tsid(
                     torques[i].append(tau.copy())
 
     differences: list[float] = []
+    com_differences: list[float] = []
+    weight = pin.computeTotalMass(robot.model) * float(np.linalg.norm(robot.model.gravity.linear))
     violations: list[float] = []
     wbc_violations: list[float] = []
     for i, (tau_wbc, tau_tsid) in torques.items():
         _, q, v = states[i]
         differences.append(float(np.linalg.norm(tau_tsid - tau_wbc) / np.linalg.norm(tau_wbc)))
+        forces = []
         for tau, out in ((tau_tsid, violations), (tau_wbc, wbc_violations)):
             wrenches = induced_contact_wrenches(robot, feet, q, v, tau)
             out.append(cone_violation(controller, q, wrenches))
+            forces.append(wrenches.reshape(-1, 6)[:, :3].sum(axis=0))
+        # m ẍ_com = Σ f + m g: the net forces' difference is m times the CoM accelerations'
+        com_differences.append(float(np.linalg.norm(forces[0] - forces[1])) / weight)
     tsid_us = float(np.median(tsid_times)) * 1e6
     wbc_us = float(np.median(wbc_times)) * 1e6
     status = f"tsid {_version(tsid)} (SolverHQuadProgFast) against wbc's {controller.backend}"
@@ -361,6 +372,7 @@ def compare_with_tsid(
         "tsid_wbc_tick_median_us": wbc_us,
         "tsid_over_wbc": tsid_us / wbc_us,
         "tsid_torque_relative_difference": float(np.median(differences)),
+        "tsid_com_acceleration_difference": float(np.median(com_differences)),
         "tsid_cone_violation": max(violations),
         "tsid_wbc_cone_violation": max(wbc_violations),
     }
