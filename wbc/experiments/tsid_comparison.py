@@ -46,12 +46,14 @@ torques differ (reported as their relative difference) while both keep the feet'
 admissible and accelerate the CoM alike, which :func:`compare_with_tsid` checks on the
 wrenches the torques induce.
 
-**The timed tick.** TSID: sample the CoM reference and set it, ``computeProblemData`` (which
-runs Pinocchio's computeAllTerms and the tasks), ``solve`` and ``getActuatorForces``, i.e.
-everything between (t, q, v) and τ, as wbc's ``compute(t, q, v)`` (which samples its CoM
-reference too). Both are timed with the same clock around the same Python call sites,
-interleaved in blocks of states (as :func:`wbc.experiments.benchmark.run_benchmark` does) so
-that the ratio compares work done at the same machine speed.
+**The timed tick.** TSID: ``computeProblemData`` (which runs Pinocchio's computeAllTerms and
+the tasks), ``solve`` and ``getActuatorForces``; its CoM reference is set before, untimed
+(sampling wbc's Python :class:`~wbc.references.Sinusoid` and setting it costs ≈ 20–25 µs,
+which is not TSID's work). wbc: ``compute(t, q, v)``, which includes sampling that same
+reference, so the ratio leans, by that much, in TSID's favour. Both are timed with the same
+clock around one Python call each, interleaved in blocks of states (as
+:func:`wbc.experiments.benchmark.run_benchmark` does) so that the ratio compares work done at
+the same machine speed.
 """
 
 from __future__ import annotations
@@ -183,13 +185,27 @@ class TsidBalance:
         self._last: Any = None
 
     def tick(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """TSID's actuator torques at (t, q, ν), shape (nv − 6,) [N·m]."""
+        """TSID's actuator torques at (t, q, ν), shape (nv − 6,) [N·m].
+
+        The CoM reference at t (:meth:`set_com_reference`), then :meth:`torques`.
+        """
+        self.set_com_reference(t)
+        return self.torques(t, q, v)
+
+    def set_com_reference(self, t: float) -> None:
+        """Give the CoM task wbc's reference (x_d, ẋ_d, ẍ_d) at time t [s] (world frame)."""
         x, dx, ddx = self.com_reference.sample(t)
         sample = self._com_sample
         sample.value(x)
         sample.derivative(dx)
         sample.second_derivative(ddx)
         self.com_task.setReference(sample)
+
+    def torques(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Torques τ at (t, q, ν), shape (nv − 6,) [N·m]: TSID's timed tick.
+
+        ``computeProblemData``, ``solve`` and ``getActuatorForces`` (the CoM reference set).
+        """
         problem = self.formulation.computeProblemData(t, q, v)
         solution = self.solver.solve(problem)
         self.last_status = solution.status
@@ -337,11 +353,13 @@ def compare_with_tsid(
     peer.not_optimal = 0
     for first in range(0, len(states), block):
         indices = range(first, min(first + block, len(states)))
-        for tick, samples in ((controller.compute, wbc_times), (peer.tick, tsid_times)):
+        for tsid_turn, samples in ((False, wbc_times), (True, tsid_times)):
             for i in indices:
                 t, q, v = states[i]
+                if tsid_turn:  # untimed: wbc's Python reference, not TSID's work (≈ 20 µs)
+                    peer.set_com_reference(t)
                 begin = time.perf_counter()
-                tau = tick(t, q, v)
+                tau = peer.torques(t, q, v) if tsid_turn else controller.compute(t, q, v)
                 samples.append(time.perf_counter() - begin)
                 if i in torques:
                     torques[i].append(tau.copy())
