@@ -394,3 +394,28 @@ def test_tracking_gains_are_checked(icub: wbc.Robot) -> None:
         FrameTask(icub, "r_hand", tracking_kd=10.0)
     task = FrameTask(icub, "r_hand", tracking_kp=400.0)
     assert task.tracking_kd == pytest.approx(40.0)
+
+
+def test_one_foot_stance_with_a_tracked_swing_foot_is_stable(icub: wbc.Robot) -> None:
+    """The stability certificate with the dynamic-level task: the default law on the left
+    foot, the right sole held by a tracked frame task (K_p 400) where q^d has it, linearized
+    with rigid contacts (central differences, step 1e-4: truncation ~1e-8 relative, far
+    below the margin). Measured: max Re λ = −2.02 1/s (−1.51 without the task); the test asks
+    for < −1 (a margin of half the measured value; any positive real part is the failure)."""
+    from wbc.analysis.linearization import linearize
+
+    ctrl = wbc.momentum_balance(icub, icub.contact_set("left-foot"), backend="python")
+    q0, v0 = ctrl.q_desired.copy(), np.zeros(icub.nv)
+    data = icub.model.createData()
+    pin.framesForwardKinematics(icub.model, data, q0)
+    frame = icub.contact("r_sole").frame
+    task = FrameTask(icub, frame, tracking_kp=400.0, name="swing")
+    task.set_target(data.oMf[icub.frame_id(frame)].copy())
+    t = 0.0
+    ctrl.compute(t, q0, v0)
+    ctrl.add_task(task)
+    for _ in range(200):  # the reference filter and q^d at rest
+        t += DT
+        ctrl.compute(t, q0, v0)
+    lin = linearize(ctrl, eps=1e-4, t=t)
+    assert lin.eigenvalues.real.max() < -1.0, lin.eigenvalues[:3]
