@@ -34,9 +34,9 @@ from .tsid_comparison import compare_with_tsid
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 STAGES = ("dynamics", "assembly", "qp", "torque_map")
+"""The tick's stages (ControllerStatus.stage_times), in order."""
 BLOCK = 25
 """States per block of the interleaved timing (see run_benchmark)."""
-"""The tick's stages (ControllerStatus.stage_times), in order."""
 
 
 def _stats(samples: list[float] | np.ndarray) -> dict[str, float]:
