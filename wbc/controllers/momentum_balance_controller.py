@@ -65,11 +65,9 @@ from ..tasks.momentum_task import MomentumTask
 from ..tasks.posture_reference import GN_CONVERGED, GN_DAMPING, ComConsistentPosture
 from ..tasks.posture_task import PostureTask
 from .gains import BalanceGains, MomentumGains, resolve_gains, with_stiffness_floor
-from .runtime_stack import RuntimeChanges, RuntimeStack, TorqueMapBuffers
+from .runtime_stack import PINV_DAMPING, RuntimeChanges, RuntimeStack, TorqueMapBuffers
 
 LAWS = ("default", "classical", "lemma2")
-PINV_DAMPING = 1e-10
-"""λ² of the damped pseudo-inverse Λ⁺ = Λᵀ (Λ Λᵀ + λ² I)⁻¹ (Λ Λᵀ has entries ≈ 10–10⁴)."""
 
 
 @dataclass

@@ -58,6 +58,9 @@ if TYPE_CHECKING:
     from .momentum_balance_controller import MomentumBalanceController
 
 TRANSITION_KINDS = ("add", "remove")
+PINV_DAMPING = 1e-10
+"""λ² of the damped pseudo-inverses of the torque map, Λ⁺ = Λᵀ (Λ Λᵀ + λ² I)⁻¹ (Λ Λᵀ has
+entries ≈ 10–10⁴) and that of the tracked frame tasks (the controller's tick and this one)."""
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 GRAVITY = 9.81
 """g [m/s²] for the robot's weight m g, the scale of the normal-force bounds."""
@@ -500,8 +503,6 @@ class RuntimeStack:
         (X f) are unchanged, and the posture keeps the directions the tasks leave. The result
         is still affine in f, so the QP (and its torque cost) sees the corrected map.
         """
-        from .momentum_balance_controller import PINV_DAMPING  # (imports this module)
-
         state, ctrl = cs.state, self.ctrl
         frames = {c.frame_id for c in state.contacts}
         tasks = [
