@@ -271,8 +271,16 @@ class YogaBehavior:
         self._make_task = frame_task_factory
         model, data = robot.model, robot.model.createData()
         q_start = np.array(controller.q_desired, dtype=float)
+        # every joint's start (and below, lifted) value, within its limits: the standing
+        # solver may leave a joint a hair outside (Talos' grippers, 3.5e-7 rad), which
+        # set_posture refuses once the value differs from the nominal one
+        low, high = model.lowerPositionLimit, model.upperPositionLimit
+        self._clip = {
+            j: (float(low[i]), float(high[i]))
+            for j, i in zip(robot.actuated_joints, robot.actuated_q, strict=True)
+        }
         self._home = {
-            j: float(q_start[i])
+            j: min(max(float(q_start[i]), self._clip[j][0]), self._clip[j][1])
             for j, i in zip(robot.actuated_joints, robot.actuated_q, strict=True)
         }
         pin.framesForwardKinematics(model, data, q_start)
@@ -538,7 +546,9 @@ class YogaBehavior:
         q_d, _ = self.controller.posture_reference()
         index = {j: i for i, j in enumerate(self.robot.actuated_joints)}
         self._lifted = {j: float(q_d[index[j]]) for j in leg}
-        self._lifted_body = {j: float(q_d[index[j]]) for j in self.robot.actuated_joints}
+        self._lifted_body = {
+            j: min(max(float(q_d[index[j]]), low), high) for j, (low, high) in self._clip.items()
+        }
         if self._swing_ref is not None:
             self._lifted_foot = self._swing_ref.sample(t)[0]
         self.controller.set_posture(dict(self._lifted), duration=max(self.spec.settle, 0.1), t=t)
