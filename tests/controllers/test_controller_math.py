@@ -415,3 +415,18 @@ def test_last_problem_is_not_overwritten_by_the_next_tick(robot, backend):
     # ... and the kept one still holds the first tick's, bit for bit
     for key in "HgAbClu":
         np.testing.assert_array_equal(getattr(kept, key), snapshot[key], err_msg=key)
+
+
+@needs_kernels
+def test_a_feasible_qp_the_compiled_tick_misses_is_solved_cold_in_python(robot):
+    """The compiled solve capped at one proxsuite iteration cannot certify the hard QP: the
+    fallback solves the same hard problem from a cold start in Python (status OK, not SOFT),
+    giving the Python tick's torques (both solve the one convex QP to the 1e-9 KKT tolerance;
+    the torques agree to 1e-6 N·m, the QP's scale times its tolerance, with margin)."""
+    q, v = perturbed_state(robot, TWO, 5)
+    compiled = momentum_balance(robot, TWO, "lemma2", backend="kernel")
+    reference = momentum_balance(robot, TWO, "lemma2", backend="python")
+    compiled._kernel.set_qp_max_iter(1)
+    tau = compiled.compute(0.0, q, v)
+    assert compiled.status.qp_status == "OK"
+    np.testing.assert_allclose(tau, reference.compute(0.0, q, v), atol=1e-6)

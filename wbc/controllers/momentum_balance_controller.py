@@ -58,7 +58,7 @@ from ..exceptions import (
 )
 from ..model.centroidal import CentroidalState, solve_spd
 from ..model.robot import Robot
-from ..qp.contact_wrench_qp import FAILED, OK, ContactWrenchQP, JointRows
+from ..qp.contact_wrench_qp import FAILED, OK, ContactWrenchQP, JointRows, WrenchSolution
 from ..qp.problem import INFINITY, Problem, Solution
 from ..references.com_trajectories import ComReference, Constant
 from ..tasks.momentum_task import MomentumTask
@@ -733,15 +733,24 @@ class MomentumBalanceController(RuntimeChanges):
             problem.check()  # raises InvalidParameter naming the bad data, as in Python
         status.qp_status = FAILED
         if code == self._codes.NOT_FOUND:
-            self.qp.last_solutions = ()
-            try:
-                result = self.qp.solve_soft(problem)
-            except InfeasibleQP:
-                result = None
+            # first the hard problem from a cold start (the warm-started compiled solve can
+            # miss a feasible problem: Talos' yoga, one tick of 36 000, solved cold in 8
+            # iterations), then the soft one
+            self.qp.hard.reset()
+            hard = self.qp.hard.solve(problem, check=False)
+            self.qp.last_solutions = (hard,)
+            result: WrenchSolution | None = None
+            if hard.found:
+                result = WrenchSolution(OK, hard.x, hard)
+            else:
+                try:
+                    result = self.qp.solve_soft(problem)
+                except InfeasibleQP:
+                    result = None
             solutions: tuple[Solution, ...] = self.qp.last_solutions
-            soft = solutions[-1]
-            status.solve_time += soft.solve_time
-            status.iterations += soft.iterations
+            for solution in solutions:
+                status.solve_time += solution.solve_time
+                status.iterations += solution.iterations
             if result is None:
                 return self._last_tau.copy()
             phi, t0 = (np.array(x) for x in self._kernel.torque_map())
