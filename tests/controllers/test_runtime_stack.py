@@ -343,12 +343,6 @@ def test_a_tracked_frame_gets_its_acceleration_and_the_feet_theirs(
     v = np.zeros(icub.nv)
     v[6:] = 0.05 * rng.standard_normal(icub.na)
     q = pin.integrate(model, over_left, 0.01 * v)
-    # the base placed so that the first sole stands where the reference holds it (the task
-    # is tracked relative to that contact: then relative and world coordinates agree)
-    sole = icub.frame_id(stance[0])
-    held = data.oMf[sole].copy()  # at over_left
-    pin.framesForwardKinematics(model, data, q)
-    q[:7] = pin.SE3ToXYZQUAT(held * data.oMf[sole].inverse() * pin.XYZQUATToSE3(q[:7]))
     for k in range(1, 30):
         tau = ctrl.compute(k * DT, q, v)
     assert ctrl.status.qp_status == "OK"

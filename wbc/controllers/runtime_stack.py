@@ -495,9 +495,7 @@ class RuntimeStack:
         For the stacked rows of those tasks (frames that are not active contacts, masked
         axes, LOCAL_WORLD_ALIGNED), J_s, the measured frames are asked for
         a* = ẍ^d + K_d (ẋ^d − J_s ν) + K_p (x^d ⊖ x), the reference (x^d, ẋ^d, ẍ^d) being the
-        task's own (what the kinematic stack tracks), x measured relative to the first
-        contact as if that contact stood where the reference holds it. With τ(f) = Φ f + t₀
-        the contacts'
+        task's own (what the kinematic stack tracks). With τ(f) = Φ f + t₀ the contacts'
         map, the frames' accelerations are ẍ_s = Λ_s τ + J_s M⁻¹ (J_cᵀ f − h) + J̇_s ν
         (Λ_s = J_s M⁻¹ B) = G f + g₀ + J̇_s ν. The correction τ' = τ + N_Λ P (a* − J̇_s ν −
         G f − g₀), P = W Aᵀ (A W Aᵀ + λ² I)⁻¹ with A = Λ_s N_Λ and W = M̄_a (as Λ⁺), meets
@@ -517,25 +515,15 @@ class RuntimeStack:
         if not tasks:
             return phi, t0
         model, data = state.model, state.data
-        # The measured frame relative to the first contact, placed where the reference holds
-        # that contact: q^d's world is the stance feet's, and a stance sole that creeps on the
-        # ground must not make the task push against it (in world coordinates the tracked foot
-        # and the slipping stance fed each other: 7 mm of slip in an iCub yoga)
-        anchor = state.contacts[0]
-        held = self._feet.get(anchor.name)
-        shift = pin.SE3.Identity() if held is None else held * data.oMf[anchor.frame_id].inverse()
         jac, rhs = [], []
         for task in tasks:
             fid, mask = task.frame_id, task.mask
             j_full = pin.getFrameJacobian(model, data, fid, _LWA)
             jdot_v = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).vector
-            err = FrameTask.placement_error(task.reference, shift * data.oMf[fid])
-            velocity = j_full @ state.v
-            velocity[:3] = shift.rotation @ velocity[:3]
-            velocity[3:] = shift.rotation @ velocity[3:]
+            err = FrameTask.placement_error(task.reference, data.oMf[fid])
             a_star = (
                 task.reference_acceleration
-                + task.tracking_kd * (task.reference_velocity - velocity)
+                + task.tracking_kd * (task.reference_velocity - j_full @ state.v)
                 + task.tracking_kp * err
             )
             jac.append(j_full[mask])
