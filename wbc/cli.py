@@ -107,6 +107,8 @@ def _hardware_options(args: argparse.Namespace) -> dict[str, Any]:
     out = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
     if args.safety is not None:
         out["safety"] = args.safety == "on"
+    if getattr(args, "joint_acceleration_limit", None) is not None:
+        out["joint_acceleration_limit"] = args.joint_acceleration_limit
     if args.body_com_offset:
         out["body_com_offsets"] = [_offset(*entry) for entry in args.body_com_offset]
     return out
@@ -141,6 +143,7 @@ def _cmd_balance(args: argparse.Namespace) -> int:
         elastic_law=args.elastic_law,
         observer=args.observer == "on",
         posture_stiffness_floor=args.posture_stiffness_floor,
+        joint_limits=args.joint_limits == "on",
         **_hardware_options(args),
     )
     robot = build_robot_for(spec, geometry=bool(args.viz or args.record))
@@ -535,6 +538,18 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=0.0,
         help="every joint's postural stiffness at least this [N·m/rad] (0: the preset's)",
+    )
+    bal.add_argument(
+        "--joint-limits",
+        choices=("on", "off"),
+        default="off",
+        help="keep the URDF joint position and velocity limits in discrete time (Python tick)",
+    )
+    bal.add_argument(
+        "--joint-acceleration-limit",
+        type=float,
+        default=None,
+        help="the braking acceleration a_max of --joint-limits [rad/s²] (default 50)",
     )
     bal.add_argument("--json", default=None, help="write the summary as JSON")
     bal.add_argument("--viz", action="store_true", help="show the run live in meshcat")

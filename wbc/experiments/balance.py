@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..constraints.joint_limits import DEFAULT_ACCELERATION_LIMIT
 from ..controllers.com_offset_observer import ComOffsetObserver
 from ..controllers.gains import BalanceGains, resolve_gains
 from ..controllers.momentum_balance_controller import LAWS, momentum_balance
@@ -139,6 +140,9 @@ class BalanceSpec:
             (:class:`wbc.controllers.ComOffsetObserver`; off by default: today's runs).
         posture_stiffness_floor: Every joint's postural stiffness at least this [N·m/rad]
             (``momentum_balance(posture_stiffness_floor=...)``; 0: the preset's).
+        joint_limits: Keep the URDF joint position and velocity limits in discrete time
+            (``momentum_balance(joint_limits=True)``, control period ``dt``; the Python tick).
+        joint_acceleration_limit: Their a_max [rad/s²] (the braking acceleration).
         encoder_spike_size: An encoder fault: joint ``encoder_spike_joint``'s reading off by
             this for ``encoder_spike_ticks`` samples from sample ``encoder_spike_tick`` [rad]
             (0: none; :mod:`wbc.simulation.measurement`).
@@ -199,6 +203,8 @@ class BalanceSpec:
     error_seed: int = 0
     observer: bool = False
     posture_stiffness_floor: float = 0.0
+    joint_limits: bool = False
+    joint_acceleration_limit: float = DEFAULT_ACCELERATION_LIMIT
     encoder_spike_size: float = 0.0
     encoder_spike_tick: int = 0
     encoder_spike_ticks: int = 1
@@ -240,6 +246,8 @@ class BalanceSpec:
         check_safety_fields(self)
         if not isinstance(self.observer, bool):
             raise InvalidParameter("observer", self.observer, "must be true or false")
+        if not isinstance(self.joint_limits, bool):
+            raise InvalidParameter("joint_limits", self.joint_limits, "must be true or false")
         if not 0.0 <= require_number("mass_spread", self.mass_spread) < 1.0:
             raise InvalidParameter("mass_spread", self.mass_spread, "must be in [0, 1)")
         for name in ("push_force", "com_error"):
@@ -261,6 +269,7 @@ class BalanceSpec:
             ("momentum_gain_scale", 0.0, True),
             ("posture_gain_scale", 0.0, True),
             ("posture_stiffness_floor", 0.0, False),
+            ("joint_acceleration_limit", 0.0, True),
             *((name, 0.0, False) for name in HARDWARE_FIELDS),
         ):
             value = require_number(name, getattr(self, name))
@@ -525,6 +534,9 @@ def run_balance(
         com_reference=reference,
         welded=welded,
         posture_stiffness_floor=spec.posture_stiffness_floor,
+        joint_limits=spec.joint_limits,
+        joint_acceleration_limit=spec.joint_acceleration_limit,
+        control_period=spec.dt,
     )
     if steered:
         controller = SeriesElasticController(robot, controller)
