@@ -248,7 +248,8 @@ def test_the_swing_references_keep_a_continuous_velocity():
     velocity continuous (a one-tick step of 1 cm/s spiked q̈^d), position the integral of
     velocity (trapezoidal rule over 1e-4 s steps; exact for these piecewise-linear speeds
     up to the kink, so 1e-9 m), and rest after the stop."""
-    from wbc.behaviors.yoga import APPROACH_SPEED, SPEED_RAMP, StoppingReference
+    from wbc.behaviors import StoppingReference
+    from wbc.behaviors.yoga import APPROACH_SPEED, SPEED_RAMP
     from wbc.references import MinimumJerkPlacement
 
     start = pin.SE3(np.eye(3), np.array([0.0, -0.07, 0.05]))

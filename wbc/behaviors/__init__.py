@@ -11,7 +11,7 @@ from .state_machine import (
     after,
     below,
 )
-from .yoga import SIDES, SwingReference, YogaBehavior, yoga_postures
+from .yoga import SIDES, StoppingReference, SwingReference, YogaBehavior, yoga_postures
 
 __all__ = [
     "SIDES",
@@ -20,6 +20,7 @@ __all__ = [
     "Phase",
     "State",
     "StateMachine",
+    "StoppingReference",
     "SwingReference",
     "Transition",
     "YogaBehavior",
