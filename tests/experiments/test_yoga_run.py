@@ -23,8 +23,9 @@ def test_shortened_yoga_on_the_left_foot_meets_the_acceptance_limits():
         postures=tuple(replace(p, duration=0.8, hold=0.2) for p in base.postures[:2]),
         settle=0.3,
         lift_duration=1.0,
+        com_duration=2.0,
     )
-    # 20 s covers the whole shortened sequence (it completes at 13.9 s)
+    # 20 s covers the whole shortened sequence (it completes at 11.9 s)
     result = run_yoga("icub", side="left", spec=spec, duration=20.0)
     names = [p["name"] for p in result.phases]
     assert result.completed, names
