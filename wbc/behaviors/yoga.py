@@ -545,10 +545,10 @@ class YogaBehavior:
         """
         q_d, _ = self.controller.posture_reference()
         index = {j: i for i, j in enumerate(self.robot.actuated_joints)}
-        self._lifted = {j: float(q_d[index[j]]) for j in leg}
         self._lifted_body = {
             j: min(max(float(q_d[index[j]]), low), high) for j, (low, high) in self._clip.items()
         }
+        self._lifted = {j: self._lifted_body[j] for j in leg}
         if self._swing_ref is not None:
             self._lifted_foot = self._swing_ref.sample(t)[0]
         self.controller.set_posture(dict(self._lifted), duration=max(self.spec.settle, 0.1), t=t)

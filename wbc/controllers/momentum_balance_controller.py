@@ -522,18 +522,16 @@ class MomentumBalanceController(RuntimeChanges):
         x_d: np.ndarray,
         q: np.ndarray,
         times: tuple[float, float, float],
-        null: np.ndarray | None = None,
+        null: np.ndarray,
     ) -> np.ndarray:
         """Solve the QP for f, τ = Φ f + t₀, and the status (FAILED: the last safe τ).
 
-        ``null`` is N_Λ of the torque map, shape (na, na), needed with joint limits: τ then
+        ``null`` is N_Λ of the torque map, shape (na, na), used with joint limits: τ then
         has the QP's correction N_Λ δ added.
         """
         start, t_dynamics, t_assembly = times
         joint_rows = None
         if self.joint_limits is not None:
-            if null is None:  # pragma: no cover - both callers pass it
-                raise RuntimeError("the joint-limit rows need N_Λ")
             joint_rows = self._joint_rows(state, phi, t0, null)
         try:
             result = self.qp.solve(
@@ -736,17 +734,11 @@ class MomentumBalanceController(RuntimeChanges):
             # first the hard problem from a cold start (the warm-started compiled solve can
             # miss a feasible problem: Talos' yoga, one tick of 36 000, solved cold in 8
             # iterations), then the soft one
-            self.qp.hard.reset()
-            hard = self.qp.hard.solve(problem, check=False)
-            self.qp.last_solutions = (hard,)
-            result: WrenchSolution | None = None
-            if hard.found:
-                result = WrenchSolution(OK, hard.x, hard)
-            else:
-                try:
-                    result = self.qp.solve_soft(problem)
-                except InfeasibleQP:
-                    result = None
+            result: WrenchSolution | None
+            try:
+                result = self.qp.solve_problem(problem, cold=True, check=False)
+            except InfeasibleQP:
+                result = None
             solutions: tuple[Solution, ...] = self.qp.last_solutions
             for solution in solutions:
                 status.solve_time += solution.solve_time

@@ -321,9 +321,33 @@ class ContactWrenchQP:
             InvalidParameter: Non-finite data or a bound l > u (:meth:`Problem.check`).
         """
         prob = self.problem(phi, t0, wrench_map, rhs, rotations, consistency, joint_rows)
+        return self.solve_problem(prob, joint_rows)
+
+    def solve_problem(
+        self,
+        prob: Problem,
+        joint_rows: JointRows | None = None,
+        *,
+        cold: bool = False,
+        check: bool = True,
+    ) -> WrenchSolution:
+        """Solve a hard problem of this QP (:meth:`problem`'s), then its soft one if needed.
+
+        Args:
+            prob: The hard problem (e.g. the compiled tick's, which it did not certify).
+            joint_rows: Its joint-acceleration rows (with ``n_joint_rows``).
+            cold: Forget the hard solver's warm start first.
+            check: Validate the data first (:meth:`Problem.check`).
+
+        Raises:
+            InfeasibleQP: As :meth:`solve`.
+            InvalidParameter: As :meth:`solve` (with ``check``).
+        """
         self.last_problem = prob
         self.last_solutions = ()
-        sol = self.hard.solve(prob)
+        if cold:
+            self.hard.reset()
+        sol = self.hard.solve(prob, check=check)
         self.last_solutions = (sol,)
         if not sol.found and self.cold_retry:
             sol = self.hard.solve(prob, check=False)  # the failed solve reset it: a cold start
