@@ -313,7 +313,11 @@ def test_softest_series_elastic_ankles_that_balance_on_frictional_feet():
 def test_passive_series_elastic_ankles_balance_only_on_welded_feet():
     """The passive-joint law keeps each spring's torque at its current value: with the feet
     welded it balances (the internal wrenches take the ankle moments), on frictional feet it
-    cannot put a moment on the soles and loses the robot (see test_series_elastic.py)."""
-    result = elastic_run(5000.0, "rigid", law="passive")
+    cannot put a moment on the soles and loses the robot (see test_series_elastic.py).
+
+    12 s (4 periods), not 30: this law runs the Python tick (unactuated joints), 3.5× the
+    compiled one's cost, and its CoM RMS over 12 s is within 2 % of the 30 s golden value
+    (measured), so the periodic regime is reached and the golden check still applies."""
+    result = elastic_run(5000.0, "rigid", law="passive", duration=12.0)
     assert_balances(result)
     golden("elastic_5000_com_rms_m", result.com_rms_m, rel=0.3, abs_=1e-6)

@@ -76,6 +76,21 @@ def test_a_sinking_robot_drops_and_then_touches_the_ground(robot):
     assert detector.causes(small) == ()
 
 
+def test_the_lowest_point_is_the_lowest_watched_frame_or_joint(robot):
+    """lowest_point checks each distinct point once, on the joint placements; the reference
+    is Pinocchio's own placement of every watched frame and joint (framesForwardKinematics).
+    Both are t + R p in double precision: equal to 1e-12 m."""
+    model, data = robot.model, robot.model.createData()
+    detector = FallDetector(robot, ["l_sole", "r_sole"], robot.q0)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        q = pin.integrate(model, robot.q0, rng.normal(size=model.nv))
+        pin.framesForwardKinematics(model, data, q)
+        heights = [data.oMi[j].translation[2] for j in detector.watched_joints]
+        heights += [data.oMf[i].translation[2] for i in detector.watched_frames]
+        assert detector.lowest_point(q) == pytest.approx(min(heights), abs=1e-12)
+
+
 def test_a_hard_chest_push_is_a_fall_not_a_divergence():
     """Regression: after a 2000 N, 0.2 s push on the chest the run stopped at 0.52 s with
     diverged=True and fell=False: the 1 rad joint-error stop fired before a fall was

@@ -491,6 +491,14 @@ def gains_for(spec: BalanceSpec, robot: Robot, contacts: tuple[str, ...]) -> Any
     )
 
 
+def _norm(x: np.ndarray) -> float:
+    """Euclidean norm of a vector, without np.linalg.norm's per-call overhead (≈ 8 µs).
+
+    The run's metrics take four norms a tick.
+    """
+    return math.sqrt(float(x @ x))
+
+
 def run_balance(
     spec: BalanceSpec,
     *,
@@ -623,19 +631,19 @@ def run_balance(
             q_measured, status = status.q, status.controller
         statuses[status.qp_status] += 1
         if measured_true:
-            com_err[k] = np.linalg.norm(status.com_error)
+            com_err[k] = _norm(status.com_error)
             true_com_err[k] = com_err[k]
-            joint_err[k] = np.linalg.norm(status.joint_error)
+            joint_err[k] = _norm(status.joint_error)
             com_z[k] = status.com[2]
         else:  # the errors of the true state, with the true model
             com = pin.centerOfMass(model, data, q)
             com_ref = status.com - status.com_error - com_offset
-            com_err[k] = np.linalg.norm(com - com_ref)
-            true_com_err[k] = np.linalg.norm(com - (status.com - status.com_error))
+            com_err[k] = _norm(com - com_ref)
+            true_com_err[k] = _norm(com - (status.com - status.com_error))
             q_err = status.joint_error + (q[actuated_q] - q_measured[actuated_q])
-            joint_err[k] = np.linalg.norm(q_err)
+            joint_err[k] = _norm(q_err)
             com_z[k] = com[2]
-        mom_err[k] = np.linalg.norm(status.momentum_error)
+        mom_err[k] = _norm(status.momentum_error)
         ticks[k] = status.tick_time
         iterations[k] = status.iterations
         limits.update(q, tick.v)

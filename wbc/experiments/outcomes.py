@@ -79,6 +79,39 @@ class FallDetector:
         #: Frames and joints of the non-foot bodies, whose origins must stay off the ground.
         self.watched_frames = [i for i, f in enumerate(model.frames) if f.parentJoint not in foot]
         self.watched_joints = [j for j in range(1, model.njoints) if j not in foot]
+        # The distinct points those origins are: a joint's origin, and each frame's offset in
+        # its parent joint's frame, once (most frames sit at their joint's origin). Checked as
+        # z = t_z + R_z · p on the joint placements, so that a check costs one pass over the
+        # joints instead of one over every frame.
+        offsets: dict[int, list[np.ndarray]] = {j: [] for j in self.watched_joints}
+        for i in self.watched_frames:
+            frame = model.frames[i]
+            p = np.asarray(frame.placement.translation, float)
+            points = offsets.setdefault(int(frame.parentJoint), [])
+            if np.any(p != 0.0) and not any(np.array_equal(p, o) for o in points):
+                points.append(p)
+        self._points = [
+            (j, np.array(points).T if points else None) for j, points in offsets.items()
+        ]
+
+    def lowest_point(self, q: np.ndarray, kinematics: bool = True) -> float:
+        """Height [m] (world frame) of the lowest origin of a non-foot joint or frame at q.
+
+        Args:
+            q: Configuration, shape (nq,).
+            kinematics: False when ``self.data`` already holds the joint placements at q.
+        """
+        model, data = self.model, self.data
+        if kinematics:
+            pin.forwardKinematics(model, data, q)
+        lowest = math.inf
+        for j, points in self._points:
+            placement = data.oMi[j]
+            origin_z = float(placement.translation[2])
+            lowest = min(lowest, origin_z)
+            if points is not None:
+                lowest = min(lowest, origin_z + float((placement.rotation[2] @ points).min()))
+        return lowest
 
     def com_dropped(self, com_z: float) -> bool:
         """True when the CoM height [m] is below DROP_FRACTION of its initial value."""
@@ -96,24 +129,20 @@ class FallDetector:
         when the robot stands.
         """
         model, data = self.model, self.data
-        pin.framesForwardKinematics(model, data, q)
+        pin.forwardKinematics(model, data, q)
         found = []
         if self.com_dropped(float(pin.centerOfMass(model, data, q, False)[2])):
             found.append("com_drop")
         if data.oMi[1].translation[2] < DROP_FRACTION * self.base_z0:
             found.append("base_drop")
         for f, start in zip(self.sole_ids, self.sole0, strict=True):
-            now = data.oMf[f]
+            now = pin.updateFramePlacement(model, data, f)
             lift = now.translation[2] - start.translation[2]
             cos_tilt = float(now.rotation[:, 2] @ start.rotation[:, 2])
             if lift > SOLE_LIFT_M or cos_tilt < math.cos(SOLE_TILT_RAD):
                 found.append("contact_lost")
                 break
-        floor = self.ground_z + GROUND_CLEARANCE_M
-        low = any(data.oMi[j].translation[2] < floor for j in self.watched_joints) or any(
-            data.oMf[i].translation[2] < floor for i in self.watched_frames
-        )
-        if low:
+        if self.lowest_point(q, kinematics=False) < self.ground_z + GROUND_CLEARANCE_M:
             found.append("body_on_ground")
         return tuple(found)
 
@@ -136,17 +165,30 @@ class LimitMonitor:
         vmax = model.velocityLimit[iv]
         limited = np.isfinite(vmax) & (vmax > 0)
         self._iv, self._vmax = iv[limited], vmax[limited]
-        #: Smallest distance to a position limit so far [rad] (negative: outside).
-        self.position_margin_min = math.inf
-        #: Largest |q̇_j| / q̇_max,j so far [-] (above 1: over the limit).
-        self.velocity_ratio_max = 0.0
+        # running extremes per joint (a tick costs three element-wise ufuncs, no reduction)
+        self._q_low = np.full(self._iq.size, math.inf)
+        self._q_high = np.full(self._iq.size, -math.inf)
+        self._v_abs = np.zeros(self._iv.size)
+
+    @property
+    def position_margin_min(self) -> float:
+        """Smallest distance to a position limit so far [rad].
+
+        Negative: outside the range; inf before the first update or without ranged joints.
+        """
+        if not self._iq.size or not np.isfinite(self._q_low).all():
+            return math.inf
+        below = float((self._q_low - self._lower).min())
+        return min(below, float((self._upper - self._q_high).min()))
+
+    @property
+    def velocity_ratio_max(self) -> float:
+        """Largest |q̇_j| / q̇_max,j so far [-] (above 1: over the limit)."""
+        return float((self._v_abs / self._vmax).max()) if self._iv.size else 0.0
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         """Account for the state (q, v), shapes (nq,), (nv,)."""
-        if self._iq.size:
-            qj = q[self._iq]
-            margin = min(float((qj - self._lower).min()), float((self._upper - qj).min()))
-            self.position_margin_min = min(self.position_margin_min, margin)
-        if self._iv.size:
-            ratio = float((np.abs(v[self._iv]) / self._vmax).max())
-            self.velocity_ratio_max = max(self.velocity_ratio_max, ratio)
+        qj = q[self._iq]
+        np.minimum(self._q_low, qj, out=self._q_low)
+        np.maximum(self._q_high, qj, out=self._q_high)
+        np.maximum(self._v_abs, np.abs(v[self._iv]), out=self._v_abs)
