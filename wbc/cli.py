@@ -111,6 +111,10 @@ def _hardware_options(args: argparse.Namespace) -> dict[str, Any]:
         out["joint_acceleration_limit"] = args.joint_acceleration_limit
     if args.body_com_offset:
         out["body_com_offsets"] = [_offset(*entry) for entry in args.body_com_offset]
+    if args.com_error is not None:
+        out["com_error"] = tuple(args.com_error)
+    if args.com_error_bodies is not None:
+        out["com_error_bodies"] = args.com_error_bodies
     return out
 
 
@@ -469,7 +473,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``wbc`` command."""
     from .controllers import LAWS
-    from .experiments.balance import CONTACT_SETS, ELASTIC_LAWS, SIMULATORS
+    from .experiments.balance import COM_ERROR_BODIES, CONTACT_SETS, ELASTIC_LAWS, SIMULATORS
 
     parser = argparse.ArgumentParser(prog="wbc", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -515,6 +519,20 @@ def build_parser() -> argparse.ArgumentParser:
         metavar=("LINK", "DX", "DY", "DZ"),
         default=None,
         help="move a link's CoM in the controller's model, link frame [m] (repeatable)",
+    )
+    hw.add_argument(
+        "--com-error",
+        nargs=3,
+        type=float,
+        metavar=("DX", "DY", "DZ"),
+        default=None,
+        help="whole-body CoM error of the controller's model, world axes [m]",
+    )
+    hw.add_argument(
+        "--com-error-bodies",
+        choices=COM_ERROR_BODIES,
+        default=None,
+        help="--com-error on the heaviest body (one, the default) or on every body",
     )
     safety = bal.add_argument_group(
         "safety layer",

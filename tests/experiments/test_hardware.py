@@ -7,7 +7,7 @@ import pytest
 
 import wbc
 from wbc.cli import main
-from wbc.exceptions import FrameNotFound, InvalidParameter
+from wbc.exceptions import ChoiceError, FrameNotFound, InvalidParameter
 from wbc.experiments.balance import BalanceSpec, controller_robot_for, run_balance
 from wbc.experiments.hardware import actuator_model_for, measurement_model_for
 from wbc.simulation import ActuatorModel, MeasurementModel
@@ -51,6 +51,33 @@ def test_a_body_com_offset_moves_the_whole_body_com_by_its_mass_share(icub):
     c_true = pin.centerOfMass(model, model.createData(), icub.q0)
     c_model = pin.centerOfMass(believed.model, believed.model.createData(), icub.q0)
     np.testing.assert_allclose(c_model - c_true, expected, atol=1e-15)
+
+
+@pytest.mark.parametrize("bodies", ["one", "every"])
+def test_a_whole_body_com_error_moves_the_whole_body_com_by_itself(icub, bodies):
+    """Either way of putting com_error moves the controller's whole-body CoM at q0 by exactly
+    δ (Pinocchio's centerOfMass of both models; sums of a few dozen products: 1e-15 m). With
+    "every", each massive body's CoM moves by δ too, so no body carries the whole error."""
+    delta = np.array([0.02, -0.01, 0.0])
+    believed = controller_robot_for(BalanceSpec(com_error=delta, com_error_bodies=bodies), icub)
+    model = icub.model
+    c_true = pin.centerOfMass(model, model.createData(), icub.q0)
+    c_model = pin.centerOfMass(believed.model, believed.model.createData(), icub.q0)
+    np.testing.assert_allclose(c_model - c_true, delta, atol=1e-15)
+    data, data_b = model.createData(), believed.model.createData()
+    pin.forwardKinematics(model, data, icub.q0)
+    pin.forwardKinematics(believed.model, data_b, icub.q0)
+    moves = [
+        np.linalg.norm(data_b.oMi[j].act(believed.model.inertias[j].lever)
+                       - data.oMi[j].act(model.inertias[j].lever))
+        for j in range(1, model.njoints) if model.inertias[j].mass > 0
+    ]  # fmt: skip
+    if bodies == "every":
+        np.testing.assert_allclose(moves, np.linalg.norm(delta), atol=1e-15)
+    else:  # one body moves by δ M / m_j, the others not at all
+        assert sorted(moves)[-2] < 1e-15 and max(moves) > 3 * np.linalg.norm(delta)
+    with pytest.raises(ChoiceError):
+        BalanceSpec(com_error=delta, com_error_bodies="all")
 
 
 def test_bad_hardware_fields_raise(icub):
@@ -111,7 +138,8 @@ def test_wbc_balance_takes_the_hardware_options(tmp_path):
     out = tmp_path / "run.json"
     code = main(
         ["balance", "--duration", "0.2", "--delay-ticks", "1", "--torque-lag", "0.002",
-         "--body-com-offset", "chest", "0.001", "0", "0", "--json", str(out)]
+         "--body-com-offset", "chest", "0.001", "0", "0", "--com-error", "0.001", "0", "0",
+         "--com-error-bodies", "every", "--json", str(out)]
     )  # fmt: skip
     assert code == 0
     import json
@@ -119,6 +147,7 @@ def test_wbc_balance_takes_the_hardware_options(tmp_path):
     spec = json.loads(out.read_text())["spec"]
     assert spec["delay_ticks"] == 1 and spec["torque_lag"] == 0.002
     assert spec["body_com_offsets"] == [["chest", 0.001, 0.0, 0.0]]
+    assert spec["com_error"] == [0.001, 0.0, 0.0] and spec["com_error_bodies"] == "every"
 
 
 def test_the_true_com_error_is_not_shifted_by_the_model_error():

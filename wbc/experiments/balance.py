@@ -64,6 +64,8 @@ TRUE_COM_ERROR_FROM_S = 5.0
 """Start of the window of ``true_com_error_max_m`` [s] (after the transient)."""
 SIMULATORS = ("rigid", "frictional", "mujoco")
 ELASTIC_LAWS = ("rigid-equivalent", "passive")
+COM_ERROR_BODIES = ("one", "every")
+"""Where ``BalanceSpec.com_error`` is put: one body's CoM, or every body's."""
 
 
 @dataclass(frozen=True)
@@ -105,6 +107,11 @@ class BalanceSpec:
             the standing configuration: the CoM of ``com_error_link``'s body is moved (in the
             controller's model only) so that the whole-body CoM moves by this vector.
         com_error_link: Link whose CoM is moved for ``com_error`` (None: the heaviest body).
+        com_error_bodies: ``"one"`` (the body of ``com_error_link``: on iCub the heaviest,
+            the torso, moves 88 mm for a 20 mm whole-body error) or ``"every"`` (every body
+            with mass moves its CoM by ``com_error``, as a bias of the whole CAD model would:
+            the whole-body CoM moves by exactly ``com_error``, in any configuration whose
+            body orientations are those of the standing one).
         noise_q: Std of Gaussian noise on the measured configuration, applied on the tangent
             space, q_meas = q ⊕ n with n ~ N(0, noise_q² I_nv) [rad] ([m] for the base
             translation, LOCAL frame).
@@ -179,6 +186,7 @@ class BalanceSpec:
     mass_error: float = 0.0
     com_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
     com_error_link: str | None = None
+    com_error_bodies: str = "one"
     noise_q: float = 0.0
     noise_v: float = 0.0
     momentum_gain_scale: float = 1.0
@@ -236,6 +244,7 @@ class BalanceSpec:
             ("law", LAWS),
             ("elastic_law", ELASTIC_LAWS),
             ("axis", ("x", "y", "z")),
+            ("com_error_bodies", COM_ERROR_BODIES),
         ):
             value = getattr(self, name)
             if not isinstance(value, str) or value not in choices:
@@ -420,6 +429,21 @@ def _heaviest_body(model: pin.Model) -> int:
     return int(np.argmax([inertia.mass for inertia in model.inertias]))
 
 
+def _move_every_com(model: pin.Model, q0: np.ndarray, delta: np.ndarray) -> None:
+    """Move every massive body's CoM by ``delta`` [m] (world axes at q0), in place.
+
+    Each lever gets R_j(q0)ᵀ δ, so the whole-body CoM at q0 moves by Σ m_j δ / M = δ; the
+    rotational inertias about the bodies' CoMs are unchanged.
+    """
+    data = model.createData()
+    pin.forwardKinematics(model, data, q0)
+    for j in range(1, model.njoints):
+        inertia = pin.Inertia(model.inertias[j])
+        if inertia.mass > 0:
+            inertia.lever = inertia.lever + data.oMi[j].rotation.T @ delta
+            model.inertias[j] = inertia
+
+
 def controller_robot_for(spec: BalanceSpec, robot: Robot) -> Robot:
     """The robot as the controller models it: ``robot`` itself, or a copy with model errors.
 
@@ -451,7 +475,9 @@ def controller_robot_for(spec: BalanceSpec, robot: Robot) -> Robot:
         inertia.inertia = inertia.inertia * scale
         model.inertias[j] = inertia
     perturb_bodies(robot, model, spec.mass_spread, spec.body_com_offsets, spec.error_seed)
-    if any(spec.com_error):
+    if any(spec.com_error) and spec.com_error_bodies == "every":
+        _move_every_com(model, robot.q0, np.asarray(spec.com_error))
+    elif any(spec.com_error):
         if spec.com_error_link is None:
             body = _heaviest_body(model)
         else:
