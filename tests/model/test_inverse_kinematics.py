@@ -185,3 +185,21 @@ def test_posture_gain_keeps_the_fixed_point(icub):
         assert np.abs(dq).max() < 1e-13
         ends.append(q)
     np.testing.assert_allclose(pin.difference(model, ends[0], ends[1]), 0.0, atol=1e-9)
+
+
+def test_a_copied_solver_steps_like_the_original(icub):
+    """Each level's task rows are views into its stacked buffers; a deep copy or unpickling
+    makes them again in the copy (copied views would be arrays of their own, never read:
+    the copy's step was then wrong). Same algorithm on the same inputs: bit-identical."""
+    import copy
+    import pickle
+
+    q_ref = _perturbed(icub, 4, 0.1)
+    tasks = [SoleFlatTask(icub.contact(c), 0.0) for c in icub.contacts]
+    tasks.append(ComOverSupportTask([icub.contact(c) for c in icub.contacts]))
+    solver = GaussNewtonIK(icub.model, tasks, q_ref, damping=1e-6, max_step=0.2)
+    for clone in (copy.deepcopy(solver), pickle.loads(pickle.dumps(solver))):
+        for level in clone.levels:
+            for _, err, jac, _ in level.rows:
+                assert np.shares_memory(err, level.err) and np.shares_memory(jac, level.jac)
+        np.testing.assert_array_equal(clone.step(q_ref).copy(), solver.step(q_ref).copy())

@@ -336,3 +336,26 @@ def test_a_generous_time_limit_changes_neither_the_answer_nor_the_cap():
 def test_bad_caps_raise(kwargs):
     with pytest.raises(InvalidParameter):
         ProxQPSolver(2, 0, 2, **kwargs)
+
+
+def test_a_pickled_or_copied_solver_solves_like_the_original():
+    """proxsuite's solver object is not copied (an unpickled one crashed the process in its
+    next solve): the copy makes its own, keeps the settings and starts cold. Both solve the
+    KKT system to proxsuite's eps_abs (1e-9 on the residuals; κ(H) = 10): 1e-8 apart."""
+    import copy
+    import pickle
+
+    rng = np.random.default_rng(1)
+    n, m = 6, 2
+    h, g = spd(rng, n), rng.standard_normal(n)
+    problem = Problem(
+        h, g, rng.standard_normal((m, n)), rng.standard_normal(m), *no_inequalities(n)
+    )
+    solver = ProxQPSolver(n, m, 0, max_iter=60)
+    first = solver.solve(problem)
+    for clone in (pickle.loads(pickle.dumps(solver)), copy.deepcopy(solver)):
+        assert clone._qp is not solver._qp and clone.max_iter == 60
+        again = clone.solve(problem)
+        assert again.found
+        np.testing.assert_allclose(again.x, first.x, atol=1e-8)
+    assert solver.solve(problem).found  # the original still works

@@ -58,6 +58,7 @@ from ..exceptions import (
 )
 from ..model.centroidal import CentroidalState, solve_spd
 from ..model.robot import Robot
+from ..model.workspace import PinocchioWorkspace
 from ..qp.contact_wrench_qp import FAILED, OK, ContactWrenchQP, JointRows, WrenchSolution
 from ..qp.problem import INFINITY, Problem, Solution
 from ..references.com_trajectories import ComReference, Constant
@@ -111,7 +112,7 @@ class ControllerStatus:
     active_contacts: tuple[str, ...] = ()
 
 
-class MomentumBalanceController(RuntimeChanges):
+class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
     """Momentum-based balancing controller; ``compute(t, q, v) -> τ`` over actuated joints.
 
     Args:
@@ -332,8 +333,11 @@ class MomentumBalanceController(RuntimeChanges):
         self.backend = "python" if self._kernel is None else "kernel"
 
     def __getstate__(self) -> dict[str, Any]:
-        """Pickle/copy support: the compiled kernel is rebuilt, not copied (see __setstate__)."""
-        state = self.__dict__.copy()
+        """Pickle/copy support: the compiled kernel and Pinocchio's workspaces are rebuilt.
+
+        They are not copied: see __setstate__ and :mod:`wbc.model.workspace`.
+        """
+        state = super().__getstate__()
         state["_kernel"] = None
         return state
 
@@ -345,7 +349,7 @@ class MomentumBalanceController(RuntimeChanges):
         reference from the nominal posture. Where the kernels are not installed, ``"auto"``
         falls back to the Python tick.
         """
-        self.__dict__.update(state)
+        super().__setstate__(state)
         if state["backend"] == "kernel":
             self._kernel = self._make_kernel(*self._kernel_args)
             self._kernel_ticks = 0

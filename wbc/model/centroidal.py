@@ -32,6 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 from .robot import ContactSurface, Robot
+from .workspace import PinocchioWorkspace
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _LLT_OK = eigenpy.ComputationInfo.Success
@@ -54,7 +55,7 @@ def solve_spd(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return llt.solve(b)
 
 
-class CentroidalState:
+class CentroidalState(PinocchioWorkspace):
     """Kinematics and dynamics of a robot at (q, ν), refreshed once per tick by :meth:`update`.
 
     Tasks and constraints read the attributes; they never call Pinocchio's kinematics

@@ -48,6 +48,7 @@ import pinocchio as pin
 
 from ..exceptions import ConvergenceError, InvalidParameter
 from .centroidal import solve_spd
+from .workspace import PinocchioWorkspace
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -143,14 +144,23 @@ class _Level:
         self.jac = np.zeros((m, nv))
         self.gram = np.zeros((m, m))
         self.diag = np.arange(m) * (m + 1)  # flat indices of the diagonal
-        # (task, its rows of err, its rows of jac, √weight): views made once
-        self.rows = [
-            (t, self.err[a:b], self.jac[a:b], math.sqrt(t.weight))
-            for t, a, b in zip(tasks, self.offsets[:-1], self.offsets[1:], strict=True)
-        ]
+        self.rows = self._rows()
+
+    def _rows(self) -> list[tuple[KinematicTask, np.ndarray, np.ndarray, float]]:
+        """(task, its rows of err, its rows of jac, √weight): views into err and jac."""
+        bounds = zip(self.tasks, self.offsets[:-1], self.offsets[1:], strict=True)
+        return [(t, self.err[a:b], self.jac[a:b], math.sqrt(t.weight)) for t, a, b in bounds]
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Unpickling and deep copies: the row views are made again into the copied buffers.
+
+        A copied view would be an array of its own, which the solver never reads.
+        """
+        self.__dict__.update(state)
+        self.rows = self._rows()
 
 
-class GaussNewtonIK:
+class GaussNewtonIK(PinocchioWorkspace):
     """Damped Gauss–Newton on the configuration manifold over prioritized residual tasks.
 
     See the module docstring for the step. Typical uses: :meth:`solve` to a residual

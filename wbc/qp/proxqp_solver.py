@@ -209,6 +209,20 @@ class ProxQPSolver:
         settings.initial_guess = first
         return iterations, timed_out
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle/copy support: proxsuite's solver object is not copied; the copy starts cold.
+
+        An unpickled proxsuite 0.8.0 solver crashes the process in its next solve.
+        """
+        state = self.__dict__.copy()
+        state["_qp"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore the settings and make a new proxsuite solver (cold start)."""
+        self.__dict__.update(state)
+        self.reset()
+
     def reset(self) -> None:
         """Forget the warm start (the next solve starts cold)."""
         self._initialized = False

@@ -27,6 +27,7 @@ import pinocchio as pin
 
 from ..exceptions import ConfigError, InvalidGain, InvalidParameter, require_number
 from ..model.robot import Robot
+from ..model.workspace import PinocchioWorkspace
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 MASKS = {
@@ -70,7 +71,7 @@ def _gain(name: str, value: float) -> float:
     return x
 
 
-class FrameTask:
+class FrameTask(PinocchioWorkspace):
     """A frame's placement (masked axes) in the kinematic reference stack.
 
     Args:

@@ -15,6 +15,7 @@ from ..model.inverse_kinematics import (
     KinematicTask,
 )
 from ..model.robot import Robot
+from ..model.workspace import PinocchioWorkspace
 
 GN_DAMPING = 1e-12
 """Damping λ of the Gauss–Newton step's J Jᵀ + λ I (the compiled tick gets it from here)."""
@@ -39,7 +40,7 @@ the reference trails the nearest configuration by ≈ 1/α ticks in the tasks' n
 """
 
 
-class ComConsistentPosture:
+class ComConsistentPosture(PinocchioWorkspace):
     """q^d(t): the configuration nearest the nominal posture whose CoM is x_com^d(t).
 
     The feet stay at their placements in the nominal configuration q^d(0); among the
