@@ -128,22 +128,26 @@ def test_closed_loop_tends_to_the_rigid_one_as_k_grows(rigid):
 
 
 def test_steered_springs_balance_on_frictional_feet_where_passive_ones_fail():
-    """k = 5000 N·m/rad, two feet, frictional simulator, 3 s: the rigid-equivalent law
-    balances with every QP OK; the passive-joint law cannot put a moment on the feet and
-    loses the QP: measured SOFT on 25 % and FAILED on 6 % of the ticks (with the four-corner
-    torsion rows it no longer loses the robot within 3 s, as it did before them)."""
+    """k = 5000 N·m/rad, two feet, frictional simulator: the rigid-equivalent law balances
+    3 s with every QP OK; the passive-joint law cannot put a moment on the feet and loses the
+    QP from the first few ticks on (measured: SOFT or FAILED on ≥ 97 % of the ticks of the
+    first 0.3 s, then a joint-error stop or a lost sole between 0.3 and 1.4 s). Once lost,
+    the run is chaotic: round-off differences between two runs in one process (1e-13 N·m,
+    from memory alignment in the BLAS kernels) grow to newtons within ten ticks, so the test
+    asks only for the lost fraction, over the first 0.3 s (a lost tick costs ≈ 10 ms: the
+    soft solve at its iteration cap)."""
 
-    def spec(law):
+    def spec(law, duration):
         return BalanceSpec(
-            contacts="two-feet", amplitude=0.035, frequency=0.35, duration=3.0,
+            contacts="two-feet", amplitude=0.035, frequency=0.35, duration=duration,
             sim="frictional", elastic_ankles=5000.0, elastic_law=law,
         )  # fmt: skip
 
-    steered = run_balance(spec("rigid-equivalent"), progress=False)
+    steered = run_balance(spec("rigid-equivalent", 3.0), progress=False)
     assert steered.bounded
     assert set(steered.qp_status_counts) == {"OK"}
     assert steered.com_rms_m < 5e-4 and steered.foot_slip_max_m < 1e-4
-    passive = run_balance(spec("passive"), progress=False)
+    passive = run_balance(spec("passive", 0.3), progress=False)
     lost = passive.qp_status_counts.get("SOFT", 0) + passive.qp_status_counts.get("FAILED", 0)
     assert lost > 0.1 * sum(passive.qp_status_counts.values())
 

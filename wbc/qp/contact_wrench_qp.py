@@ -109,7 +109,8 @@ class ContactWrenchQP:
         regularization: ε, the weight of ‖f‖² relative to ‖τ‖².
         soft_weight: w, the weight of the momentum error in the soft problem.
         max_iter: Cap on the iterations of each solve (hard, then soft): a tick costs at most
-            2 max_iter iterations (:class:`~wbc.qp.ProxQPSolver`).
+            2 max_iter iterations, 3 max_iter with :attr:`cold_retry` or when the compiled
+            tick's own hard solve came first (:class:`~wbc.qp.ProxQPSolver`).
         max_iter_in: Cap on the inner iterations of one proxsuite outer iteration.
         time_limit: Wall-clock cap of each solve [s], or None (default: the iteration cap
             alone bounds the cost, reproducibly).
