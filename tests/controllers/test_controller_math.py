@@ -430,3 +430,18 @@ def test_a_feasible_qp_the_compiled_tick_misses_is_solved_cold_in_python(robot):
     tau = compiled.compute(0.0, q, v)
     assert compiled.status.qp_status == "OK"
     np.testing.assert_allclose(tau, reference.compute(0.0, q, v), atol=1e-6)
+
+
+@pytest.mark.parametrize("contacts", [("l_sole", "r_sole"), ("l_sole",)])
+def test_the_desired_posture_is_the_controllers_own_copy(contacts):
+    """q_desired defaults to the robot's standing configuration (robot.q0, or a one-foot
+    one): writing into the controller's copy must not move the robot's, nor the caller's."""
+    robot = wbc.load_robot("icub", geometry=False)  # its own: this test writes into arrays
+    standing = robot.standing_configuration(contacts)
+    before = standing.copy()
+    ctrl = momentum_balance(robot, contacts)
+    ctrl.q_desired[7] += 0.1
+    np.testing.assert_array_equal(robot.standing_configuration(contacts), before)
+    given = before.copy()
+    momentum_balance(robot, contacts, q_desired=given).q_desired[7] += 0.1
+    np.testing.assert_array_equal(given, before)

@@ -207,6 +207,9 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
         if q_desired is None:
             q_desired = robot.standing_configuration(contacts)
         q_desired, _ = robot.check_state(q_desired)
+        # a copy: the default is the robot's own standing configuration (robot.q0, or a
+        # one-foot one), and the caller's array stays theirs
+        q_desired = np.array(q_desired, dtype=float)
         self.q_desired = q_desired
         momentum = self.gains.momentum
         ki = momentum.ki
