@@ -146,6 +146,7 @@ def _cmd_balance(args: argparse.Namespace) -> int:
         elastic_ankles=args.elastic_ankles,
         elastic_law=args.elastic_law,
         observer=args.observer == "on",
+        disturbance_observer=args.disturbance_observer == "on",
         posture_stiffness_floor=args.posture_stiffness_floor,
         joint_limits=args.joint_limits == "on",
         **_hardware_options(args),
@@ -550,6 +551,12 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("on", "off"),
         default="off",
         help="correct the controller by the feet's F/T wrenches (ComOffsetObserver)",
+    )
+    bal.add_argument(
+        "--disturbance-observer",
+        choices=("on", "off"),
+        default="off",
+        help="estimate and cancel the joint-torque errors (DisturbanceObserver)",
     )
     bal.add_argument(
         "--posture-stiffness-floor",

@@ -8,7 +8,7 @@ from .com_offset import (
 )
 from .linearization import Linearization, RigidClosedLoop, linearize, linearize_analytic
 from .modal import Modes, modal_analysis, natural_frequencies
-from .observed_linearization import linearize_observed
+from .observed_linearization import linearize_disturbance_observed, linearize_observed
 
 __all__ = [
     "Linearization",
@@ -17,6 +17,7 @@ __all__ = [
     "RigidClosedLoop",
     "linearize",
     "linearize_analytic",
+    "linearize_disturbance_observed",
     "linearize_observed",
     "modal_analysis",
     "natural_frequencies",

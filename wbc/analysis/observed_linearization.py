@@ -1,4 +1,4 @@
-"""Linearization of the balancing closed loop with a :class:`ComOffsetObserver` around it.
+"""Linearization of the balancing closed loop with an observer around it (CoM offset, disturbance).
 
 The observer's filter states join the closed loop's (rigid contacts, minimal coordinates,
 finite differences, as :func:`wbc.analysis.linearize`); the estimate is frozen inside one
@@ -13,6 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..controllers.com_offset_observer import ComOffsetObserver
+from ..controllers.disturbance_observer import DisturbanceObserver
 from .linearization import Linearization, RigidClosedLoop
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -82,6 +83,81 @@ def linearize_observed(
     n = 2 * loop.ns + 12
     steps = np.full(n, eps)
     steps[-12:] = eps * 1e4
+    a_mat = np.zeros((n, n))
+    for i in range(n):
+        dz = np.zeros(n)
+        dz[i] = steps[i]
+        a_mat[:, i] = (loop.augmented_rates(dz) - loop.augmented_rates(-dz)) / (2 * steps[i])
+    eig = np.linalg.eigvals(a_mat)
+    eig = eig[np.argsort(-eig.real, kind="stable")]
+    return Linearization(a_mat, eig, loop.basis, time.perf_counter() - start)
+
+
+class _DisturbanceLoop(RigidClosedLoop):
+    """The rigid closed loop of a disturbance observer with a frozen estimate r."""
+
+    def __init__(self, observer: DisturbanceObserver, t: float, eps: float) -> None:
+        super().__init__(observer, t)
+        self.observer = observer
+        self.estimate = np.zeros(self.robot.nv)
+        self.eps = eps
+
+    def torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The observer's torques with the frozen estimate, shape (na,)."""
+        return self.observer.torque(self.t, q, v, self.estimate)
+
+    def augmented_rates(self, z: np.ndarray) -> np.ndarray:
+        """ż at z = (x, r), shape (2 n_s + nv,); ṙ = K_o (ṗ − Sᵀ τ − k − r).
+
+        ṗ = M ν̇ + Ṁ ν with Ṁ ν by central differences of M along ν on the manifold
+        (``pin.integrate``): independent of the observer's Cᵀ ν, so the augmented matrix
+        tests the identity Ṁ = C + Cᵀ the observer relies on.
+        """
+        n = 2 * self.ns
+        self.estimate = z[n:]
+        s, ds = z[: self.ns], z[self.ns : n]
+        q = self.configuration(s)
+        v = self.velocity(q, ds)
+        tau = self.torque(q, v)
+        a, wrenches = self.contact_dynamics(q, v, tau)
+        xdot = np.concatenate([ds, self.basis.T @ a[6:]])
+        model, data = self.model, self.data
+        h = self.eps
+
+        def inertia(qq: np.ndarray) -> np.ndarray:
+            m = pin.crba(model, data, qq)
+            return np.triu(m) + np.triu(m, 1).T
+
+        m_dot = (
+            inertia(pin.integrate(model, q, h * v)) - inertia(pin.integrate(model, q, -h * v))
+        ) / (2 * h)
+        p_dot = inertia(q) @ a + m_dot @ v
+        _, known = self.observer.generalized_terms(q, v, wrenches)
+        known = known + self.robot.actuation_matrix @ tau
+        rdot = self.observer.bandwidth * (p_dot - known - self.estimate)
+        return np.concatenate([xdot, rdot])
+
+
+def linearize_disturbance_observed(
+    observer: DisturbanceObserver, eps: float = 1e-6, t: float = 0.0
+) -> Linearization:
+    """Linearize a :class:`DisturbanceObserver`'s closed loop with rigid contacts.
+
+    The state is z = (s, ṡ, r): :func:`wbc.analysis.linearize`'s minimal coordinates plus
+    the estimate r, shape (nv,), with ṙ = K_o (ṗ − Sᵀ τ − k − r) evaluated on the rigid
+    contacts' dynamics (ν̇ and the contact wrenches of the KKT system). On the exact model
+    r does not depend on the loop, so the spectrum is the law's plus −K_o (nv times).
+    Central finite differences, step ``eps`` [rad, rad/s] on x and ``eps`` × 10⁴ [N, N·m]
+    on r.
+
+    Returns:
+        The augmented :class:`wbc.analysis.Linearization` (``basis`` is the joint basis Z).
+    """
+    start = time.perf_counter()
+    loop = _DisturbanceLoop(observer, t, eps)
+    n = 2 * loop.ns + loop.robot.nv
+    steps = np.full(n, eps)
+    steps[2 * loop.ns :] = eps * 1e4
     a_mat = np.zeros((n, n))
     for i in range(n):
         dz = np.zeros(n)

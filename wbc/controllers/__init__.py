@@ -1,6 +1,7 @@
 """Controllers: momentum-based balancing, its gains, and the safety layer before the drives."""
 
 from .com_offset_observer import ComOffsetObserver
+from .disturbance_observer import DisturbanceObserver
 from .gains import BalanceGains, MomentumGains, load_gains, preset_gains
 from .momentum_balance_controller import (
     LAWS,
@@ -16,6 +17,7 @@ __all__ = [
     "BalanceGains",
     "ComOffsetObserver",
     "ControllerStatus",
+    "DisturbanceObserver",
     "MomentumBalanceController",
     "MomentumGains",
     "SafeController",

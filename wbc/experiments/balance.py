@@ -28,6 +28,7 @@ import pinocchio as pin
 
 from ..constraints.joint_limits import DEFAULT_ACCELERATION_LIMIT
 from ..controllers.com_offset_observer import ComOffsetObserver
+from ..controllers.disturbance_observer import DisturbanceObserver
 from ..controllers.gains import BalanceGains, resolve_gains
 from ..controllers.momentum_balance_controller import LAWS, momentum_balance
 from ..controllers.safety import DEFAULT_MAX_SPIKE_TICKS, SafeController
@@ -145,6 +146,9 @@ class BalanceSpec:
         error_seed: Seed of the random model errors, gain factors, noise and biases.
         observer: Correct the controller by the feet's measured wrenches
             (:class:`wbc.controllers.ComOffsetObserver`; off by default: today's runs).
+        disturbance_observer: Estimate the joint-torque errors from the generalized momentum
+            and the feet's measured wrenches and cancel them
+            (:class:`wbc.controllers.DisturbanceObserver`; off by default).
         posture_stiffness_floor: Every joint's postural stiffness at least this [N·m/rad]
             (``momentum_balance(posture_stiffness_floor=...)``; 0: the preset's).
         joint_limits: Keep the URDF joint position and velocity limits in discrete time
@@ -210,6 +214,7 @@ class BalanceSpec:
     delay_ticks: int = 0
     error_seed: int = 0
     observer: bool = False
+    disturbance_observer: bool = False
     posture_stiffness_floor: float = 0.0
     joint_limits: bool = False
     joint_acceleration_limit: float = DEFAULT_ACCELERATION_LIMIT
@@ -253,8 +258,9 @@ class BalanceSpec:
         for name in ("delay_ticks", "error_seed", "encoder_spike_tick", "encoder_spike_ticks"):
             require_integer(name, getattr(self, name), low=0)
         check_safety_fields(self)
-        if not isinstance(self.observer, bool):
-            raise InvalidParameter("observer", self.observer, "must be true or false")
+        for name in ("observer", "disturbance_observer"):
+            if not isinstance(getattr(self, name), bool):
+                raise InvalidParameter(name, getattr(self, name), "must be true or false")
         if not isinstance(self.joint_limits, bool):
             raise InvalidParameter("joint_limits", self.joint_limits, "must be true or false")
         if not 0.0 <= require_number("mass_spread", self.mass_spread) < 1.0:
@@ -590,8 +596,19 @@ def run_balance(
     if spec.observer:  # the feet's F/T sensors, through the measurement model
         rows = [sim.contact_names.index(c) for c in contacts]
         inner = controller.controller if steered else controller
-        observed = ComOffsetObserver(inner, lambda: sim.measure().wrenches[rows])
+        # with the disturbance observer the feet already carry the model error's wrench
+        # (its correction goes through them): the CoM observer then only shifts the reference
+        observed = ComOffsetObserver(
+            inner,
+            lambda: sim.measure().wrenches[rows],
+            feedforward=not spec.disturbance_observer,
+        )
         controller = SeriesElasticController(robot, observed) if steered else observed
+    if spec.disturbance_observer:  # outside the CoM observer: it sees the torques sent
+        rows = [sim.contact_names.index(c) for c in contacts]
+        inner = controller.controller if steered else controller
+        disturbed = DisturbanceObserver(inner, lambda: sim.measure().wrenches[rows])
+        controller = SeriesElasticController(robot, disturbed) if steered else disturbed
     if any(spec.push_force):
         sim.add_push(
             spec.push_frame, spec.push_force, start=spec.push_start, duration=spec.push_duration
