@@ -158,5 +158,8 @@ def test_the_true_com_error_is_not_shifted_by_the_model_error():
     result = run_balance(spec, progress=False)
     assert result.bounded
     assert result.true_com_error_max_m == pytest.approx(1e-3, rel=0.1)
+    # the error is horizontal (x): its horizontal part is all of it, to the CoM height's
+    # tracking error (sub-micrometre standing still)
+    assert result.true_com_error_xy_max_m == pytest.approx(result.true_com_error_max_m, rel=1e-2)
     assert result.com_max_m < 0.2e-3
     assert run_balance(BalanceSpec(duration=1.0), progress=False).true_com_error_max_m is None

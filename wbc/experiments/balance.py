@@ -326,6 +326,9 @@ class BalanceResult:
             c the CoM of the true model at the true state and x_com^d the commanded
             reference, world frame, *not* shifted by the controller's model error [m]
             (None when the run is shorter).
+        true_com_error_xy_max_m: The same for the horizontal part of c − x_com^d [m]: what
+            the feet's wrenches can tell (a model's CoM height error cannot be seen at
+            rest, :class:`wbc.controllers.ComOffsetObserver`).
         joint_error_max_rad: Max ‖q_a − q_a^d‖ over the run [rad].
         momentum_error_max: Max ‖H̃‖ over the run.
         fell: The robot fell (:mod:`wbc.experiments.outcomes`: CoM or base dropped, a stance
@@ -364,6 +367,7 @@ class BalanceResult:
     com_rms_m: float
     com_max_m: float
     true_com_error_max_m: float | None
+    true_com_error_xy_max_m: float | None
     joint_error_max_rad: float
     momentum_error_max: float
     fell: bool
@@ -624,6 +628,7 @@ def run_balance(
     period_ticks = round(1.0 / (spec.frequency * spec.dt)) if spec.amplitude > 0 else 0
     com_err = np.zeros(n)
     true_com_err = np.zeros(n)
+    true_com_err_xy = np.zeros(n)
     joint_err = np.zeros(n)
     mom_err = np.zeros(n)
     ticks = np.zeros(n)
@@ -676,13 +681,16 @@ def run_balance(
         if measured_true:
             com_err[k] = _norm(status.com_error)
             true_com_err[k] = com_err[k]
+            true_com_err_xy[k] = math.hypot(status.com_error[0], status.com_error[1])
             joint_err[k] = _norm(status.joint_error)
             com_z[k] = status.com[2]
         else:  # the errors of the true state, with the true model
             com = pin.centerOfMass(model, data, q)
             com_ref = status.com - status.com_error - com_offset
             com_err[k] = _norm(com - com_ref)
-            true_com_err[k] = _norm(com - (status.com - status.com_error))
+            true_error = com - (status.com - status.com_error)
+            true_com_err[k] = _norm(true_error)
+            true_com_err_xy[k] = math.hypot(true_error[0], true_error[1])
             q_err = status.joint_error + (q[actuated_q] - q_measured[actuated_q])
             joint_err[k] = _norm(q_err)
             com_z[k] = com[2]
@@ -745,6 +753,7 @@ def run_balance(
     return BalanceResult(
         com_rms_m=float(np.sqrt(np.mean(settled**2))),
         true_com_error_max_m=float(true_com_err[late:ran].max()) if ran > late else None,
+        true_com_error_xy_max_m=float(true_com_err_xy[late:ran].max()) if ran > late else None,
         com_max_m=float(settled.max()),
         joint_error_max_rad=float(joint_err[:ran].max()),
         momentum_error_max=float(mom_err[:ran].max()),

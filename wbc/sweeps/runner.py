@@ -37,6 +37,7 @@ METRIC_FIELDS = (
     "com_rms_m",
     "com_max_m",
     "true_com_error_max_m",
+    "true_com_error_xy_max_m",
     "joint_error_max_rad",
     "momentum_error_max",
     "foot_slip_max_m",
