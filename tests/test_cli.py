@@ -31,6 +31,18 @@ def test_balance_writes_the_summary_json(tmp_path, capsys):
     assert "CoM error RMS" in capsys.readouterr().out
 
 
+def test_balance_with_the_disturbance_observer(tmp_path):
+    """--disturbance-observer on: a 10 % gain spread that stops today's law at 0.70 s (same
+    robot in tests/controllers/test_disturbance_observer.py) is held through 1 s."""
+    out = tmp_path / "dist.json"
+    argv = ["balance", "--duration", "1.0", "--gain-spread", "0.1", "--error-seed", "740963"]
+    code = main([*argv, "--disturbance-observer", "on", "--observer", "on", "--json", str(out)])
+    assert code == 0
+    result = json.loads(out.read_text())
+    assert result["spec"]["disturbance_observer"] is True and result["spec"]["observer"]
+    assert result["bounded"] is True and result["joint_error_max_rad"] < 0.3
+
+
 def test_balance_talos_two_feet_rigid(tmp_path):
     out = tmp_path / "talos.json"
     code = main(

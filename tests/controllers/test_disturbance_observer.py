@@ -204,3 +204,27 @@ def test_observer_rejects_bad_input(icub: wbc.Robot) -> None:
         DisturbanceObserver(fixed, lambda: np.zeros((0, 6)))
     with pytest.raises(InvalidParameter):
         BalanceSpec(disturbance_observer="on")  # type: ignore[arg-type]
+
+
+def test_closed_loop_observers_take_the_true_com_to_the_reference() -> None:
+    # a 20 mm lateral CoM-model error (the hard direction: iCub's soles are narrow), the
+    # 3 cm lateral sinusoid: today's law stops within 0.3 s. With the disturbance observer
+    # and the CoM observer's shift the true CoM comes within 5 mm of the commanded
+    # reference from 1.9 s on (measured 0.9 mm at 3 s; the shift's lags of 2 rad/s set the
+    # pace)
+    spec = BalanceSpec(duration=3.0, com_error=(0.0, 0.02, 0.0))
+    assert run_balance(BalanceSpec(**{**spec.__dict__, "duration": 0.5})).joint_error_stop
+    result = run_balance(
+        BalanceSpec(**{**spec.__dict__, "disturbance_observer": True, "observer": True}),
+        keep_series=True,
+    )
+    assert result.bounded and result.qp_status_counts == {"OK": 3000}
+    assert result.series is not None
+    icub = wbc.load_robot("icub", geometry=False)
+    data = icub.model.createData()
+    t = np.array(result.series["time"])
+    late = t >= 2.5
+    true = np.array([pin.centerOfMass(icub.model, data, q) for q in result.series["q"]])
+    error = np.linalg.norm((true - np.array(result.series["com_ref"]))[:, :2], axis=1)
+    assert error[:100].max() > 15e-3  # the error is there at the start
+    assert error[late].max() < 5e-3

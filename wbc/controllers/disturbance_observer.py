@@ -164,8 +164,11 @@ class DisturbanceObserver:
         nb = self.robot.n_base
         # least-norm in (force, torque / ℓ): moments by force differences between the feet
         # before centres of pressure (FOOT_TORQUE_LENGTH)
+        # A = J_bᵀ D has full row rank (6) on one foot or two: x = Aᵀ (A Aᵀ)⁻¹ r_b
         scaled = feet_jacobian[:, :nb].T * self._wrench_scale
-        through_feet = self._wrench_scale * np.linalg.lstsq(scaled, residual[:nb], rcond=None)[0]
+        through_feet = self._wrench_scale * (
+            scaled.T @ np.linalg.solve(scaled @ scaled.T, residual[:nb])
+        )
         delta = residual[self._act] - feet_jacobian[:, self._act].T @ through_feet
         return -np.clip(delta, -self._limits, self._limits)
 
