@@ -65,6 +65,7 @@ import pinocchio as pin
 
 from ..exceptions import ConfigError, InvalidParameter
 from ..model.robot import Robot
+from ..model.workspace import PinocchioWorkspace
 
 DEFAULT_BANDWIDTH = 60.0
 """K_o [rad/s]: the residual learns a step of torque error to 63 % in 17 ms. Measured on iCub
@@ -83,8 +84,14 @@ than into each foot's own torque (a centre of pressure shifted toward the sole's
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-class DisturbanceObserver:
-    """A balancing controller whose joint-torque errors are estimated and cancelled.
+class DisturbanceObserver(PinocchioWorkspace):
+    """A balancing controller whose model's missing generalized force is estimated and cancelled.
+
+    Wrap it outside everything else that changes the torques (it must see the torques sent;
+    beside a :class:`wbc.controllers.ComOffsetObserver`, give that one
+    ``feedforward=False``: this correction already carries the wrench through the feet, as
+    :func:`wbc.experiments.run_balance` does). The contacts are the controller's at
+    construction.
 
     Args:
         controller: Anything with ``robot``, ``contacts``, ``compute(t, q, v) -> τ`` and
@@ -94,7 +101,7 @@ class DisturbanceObserver:
             contacts in ``controller.contacts`` order, shape (n_c, 6), [force; torque] at
             each contact frame's origin, LOCAL_WORLD_ALIGNED [N, N·m].
         bandwidth: K_o [rad/s] (> 0).
-        correct: Subtract the actuated residual from the torques (False: estimate only).
+        correct: Add the correction δτ to the torques (False: estimate only).
 
     Raises:
         ConfigError: The controller's robot has no floating base.
