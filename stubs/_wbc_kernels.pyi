@@ -51,6 +51,16 @@ class MomentumBalanceKernel:
         gn_converged: float,
         posture_gain: float,
     ) -> None: ...
+    def set_reference_limits(
+        self,
+        q_index: np.ndarray,
+        v_index: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        margin: float,
+        zone: float,
+        floor: float,
+    ) -> None: ...
     def set_qp(
         self,
         g_local: list[np.ndarray],

@@ -147,6 +147,7 @@ def _cmd_balance(args: argparse.Namespace) -> int:
         elastic_law=args.elastic_law,
         observer=args.observer == "on",
         disturbance_observer=args.disturbance_observer == "on",
+        reference_limits=args.reference_limits == "on",
         posture_stiffness_floor=args.posture_stiffness_floor,
         joint_limits=args.joint_limits == "on",
         **_hardware_options(args),
@@ -557,6 +558,12 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("on", "off"),
         default="off",
         help="estimate and cancel the joint-torque errors (DisturbanceObserver)",
+    )
+    bal.add_argument(
+        "--reference-limits",
+        choices=("on", "off"),
+        default="off",
+        help="keep the postural reference off the URDF joint limits",
     )
     bal.add_argument(
         "--posture-stiffness-floor",

@@ -107,6 +107,34 @@ def test_compiled_tick_matches_the_python_tick(icub, contacts, law, contact_mode
             np.testing.assert_allclose(x, y, atol=1e-7)
 
 
+def test_both_ticks_weight_the_reference_away_from_the_joint_limits(icub):
+    # a 6 cm lateral CoM sinusoid: the default law's reference enters the joint-limit band
+    # (GaussNewtonIK's limit_margin); both ticks' references stay equal tick by tick. The
+    # state is held at the nominal posture: the reference is open-loop in t.
+    reference = Sinusoid(amplitude=0.06, frequency=0.5, axis="y", ramp_periods=0.25)
+    make = lambda backend: momentum_balance(  # noqa: E731
+        icub, TWO, "default", com_reference=reference, backend=backend, reference_limits=True
+    )
+    fast, plain = make("kernel"), make("python")
+    q, v = plain.q_desired, np.zeros(icub.nv)
+    weighted = 0
+    for i in range(900):
+        fast.compute(i * 1e-3, q, v)
+        plain.compute(i * 1e-3, q, v)
+        q_d = plain._posture_reference.q
+        weighted += plain._posture_reference.solver.column_scales(q_d) is not None
+        if i % 100 == 99:
+            state_fast, state_plain = (
+                fast.posture_reference_state(),
+                plain.posture_reference_state(),
+            )
+            # q^d to round-off (δq ≈ 1e-14 rad over the steps), ν̇^d within 4 δq / dt²;
+            # measured 1.1e-13, 1.1e-10 and 1.8e-7 over the run
+            for x, y, tol in zip(state_fast, state_plain, (1e-11, 1e-8, 1e-5), strict=True):
+                np.testing.assert_allclose(x, y, atol=tol, err_msg=str(i))
+    assert weighted > 100  # the band was entered
+
+
 def test_soft_fallback_is_the_same_in_both(icub):
     """A fast base motion on one foot is infeasible: both go SOFT with the same wrenches."""
     rng = np.random.default_rng(1)

@@ -303,6 +303,54 @@ def test_com_consistent_posture_reaches_the_target_with_the_feet_in_place(robot,
     np.testing.assert_allclose(pin.difference(robot.model, q, q_nom), 0.0, atol=1e-8)
 
 
+def joint_margins(robot, q):
+    """Every actuated joint's distance to its nearer URDF limit at q [rad], shape (na,)."""
+    lo, hi = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
+    a = robot.actuated_q
+    return np.minimum(q[a] - lo[a], hi[a] - q[a])
+
+
+@pytest.mark.parametrize("dy", [0.05, -0.05, 0.08])
+def test_com_consistent_posture_keeps_off_the_joint_limits(robot, dy):
+    # iCub's CoM 5 cm to the side of its two feet's middle: the nearest posture to the
+    # nominal one has r_hip_roll at 0.315 rad, past its 0.297 limit (unweighted, below);
+    # the weighted reference meets the CoM and the feet and keeps every joint inside
+    from wbc.tasks.posture_reference import LIMIT_MARGIN
+
+    q_nom = robot.q0
+    data = robot.model.createData()
+    target = pin.centerOfMass(robot.model, data, q_nom) + np.array([0.0, dy, 0.0])
+    feet0 = placements(robot, q_nom, TWO)
+    weighted = ComConsistentPosture(robot, q_nom, TWO, limit_margin=LIMIT_MARGIN)
+    plain = ComConsistentPosture(robot, q_nom, TWO)
+    for _ in range(1500):  # (1 − α)^1500: converged
+        q, q_plain = weighted.update(0.0, target), plain.update(0.0, target)
+    if abs(dy) == 0.05:
+        assert joint_margins(robot, q_plain).min() < -0.015  # the unweighted one passes a limit
+    # the smoothstep weight leaves a joint in the band a small share: it settles inside the
+    # margin's band, not on its edge (measured ≥ 0.038 rad at 5 and 8 cm)
+    assert joint_margins(robot, q).min() > LIMIT_MARGIN
+    np.testing.assert_allclose(pin.centerOfMass(robot.model, data, q), target, atol=1e-9)
+    for foot, foot0 in zip(placements(robot, q, TWO), feet0, strict=True):
+        np.testing.assert_allclose(foot.translation, foot0.translation, atol=1e-9)
+
+
+def test_com_consistent_posture_is_unweighted_away_from_the_limits(robot):
+    # a 3 cm lateral CoM motion keeps every joint farther than the weighting's band: the
+    # weighted reference is the unweighted one bit for bit (no scaling is applied at all)
+    from wbc.tasks.posture_reference import LIMIT_MARGIN
+
+    q_nom = robot.q0
+    com0 = pin.centerOfMass(robot.model, robot.model.createData(), q_nom)
+    weighted = ComConsistentPosture(robot, q_nom, TWO, limit_margin=LIMIT_MARGIN)
+    plain = ComConsistentPosture(robot, q_nom, TWO)
+    for k in range(800):
+        target = com0 + np.array([0.0, 0.03 * np.sin(2 * np.pi * 0.3 * k * 1e-3), 0.0])
+        q = weighted.update(k * 1e-3, target)
+        assert weighted.solver.column_scales(q) is None
+        np.testing.assert_array_equal(q, plain.update(k * 1e-3, target))
+
+
 def test_com_consistent_posture_velocity_is_the_finite_difference(robot):
     q_nom = robot.q0
     ref = ComConsistentPosture(robot, q_nom, TWO, iterations=3)
@@ -353,3 +401,16 @@ def test_com_consistent_posture_acceleration_starts_as_soon_as_two_velocities_ex
     expected = (velocities[2] - velocities[1]) / dt
     assert np.abs(expected).max() > 1e-3
     np.testing.assert_allclose(ref.acceleration, expected, atol=1e-9)
+
+
+def test_reference_limits_need_the_default_law(robot):
+    from wbc.controllers import momentum_balance
+    from wbc.experiments.balance import BalanceSpec
+
+    for law in ("classical", "lemma2"):
+        with pytest.raises(InvalidParameter):
+            momentum_balance(robot, TWO, law, reference_limits=True)
+        with pytest.raises(InvalidParameter):
+            BalanceSpec(law=law, reference_limits=True)
+    with pytest.raises(InvalidParameter):
+        momentum_balance(robot, TWO, reference_limits="on")

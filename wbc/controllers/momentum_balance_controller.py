@@ -57,13 +57,19 @@ from ..exceptions import (
     require_positive,
 )
 from ..model.centroidal import CentroidalState, solve_spd
+from ..model.inverse_kinematics import LIMIT_SCALE_FLOOR
 from ..model.robot import Robot
 from ..model.workspace import PinocchioWorkspace
 from ..qp.contact_wrench_qp import FAILED, OK, ContactWrenchQP, JointRows, WrenchSolution
 from ..qp.problem import INFINITY, Problem, Solution
 from ..references.com_trajectories import ComReference, Constant
 from ..tasks.momentum_task import MomentumTask
-from ..tasks.posture_reference import GN_CONVERGED, GN_DAMPING, ComConsistentPosture
+from ..tasks.posture_reference import (
+    GN_CONVERGED,
+    GN_DAMPING,
+    LIMIT_MARGIN,
+    ComConsistentPosture,
+)
 from ..tasks.posture_task import PostureTask
 from .gains import BalanceGains, MomentumGains, resolve_gains, with_stiffness_floor
 from .runtime_stack import PINV_DAMPING, RuntimeChanges, RuntimeStack, TorqueMapBuffers
@@ -166,6 +172,10 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
         posture_stiffness_floor: k_min [N·m/rad]: every joint's postural stiffness at q^d is
             at least k_min (:func:`wbc.controllers.gains.with_stiffness_floor`; M̄-weighted
             laws only). 0, the default: the preset's gains.
+        reference_limits: Keep the ``default`` law's postural reference q^d off the URDF
+            joint limits: its Gauss–Newton correction is weighted away from the joints
+            within :data:`wbc.tasks.posture_reference.LIMIT_MARGIN` (+ ``LIMIT_ZONE``) of a
+            limit (both ticks). Off by default (its docstring says why).
     """
 
     def __init__(
@@ -191,6 +201,7 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
         qp_max_iter: int = 300,
         qp_time_limit: float | None = None,
         posture_stiffness_floor: float = 0.0,
+        reference_limits: bool = False,
     ) -> None:
         if law not in LAWS:
             raise ChoiceError("law", law, LAWS)
@@ -304,8 +315,21 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
         self._act_grid = np.ix_(self._act_j, self._act_j)
         self.qa_desired0 = q_desired[robot.actuated_q]
         self._joint_q = self.momentum_task._joint_q
+        if not isinstance(reference_limits, bool):
+            raise InvalidParameter("reference_limits", reference_limits, "must be True or False")
+        if reference_limits and law != "default":
+            raise InvalidParameter(
+                "reference_limits", reference_limits, "only the default law has a reference"
+            )
         self._posture_reference = (
-            ComConsistentPosture(robot, q_desired, contacts) if law == "default" else None
+            ComConsistentPosture(
+                robot,
+                q_desired,
+                contacts,
+                limit_margin=LIMIT_MARGIN if reference_limits else 0.0,
+            )
+            if law == "default"
+            else None
         )
         self._qa_d = self.qa_desired0.copy()
         self._dqa_d = np.zeros(robot.na)
@@ -385,6 +409,17 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
         ref = self._posture_reference
         alpha = 1.0 if ref is None else ref.solver.posture_gain
         kernel.set_numerics(PINV_DAMPING, INFINITY, GN_DAMPING, GN_CONVERGED, alpha)
+        if ref is not None:  # the reference's joint-limit weighting (GaussNewtonIK)
+            q_index, v_index, lower, upper = ref.solver.limits
+            kernel.set_reference_limits(
+                q_index.astype(np.int32),
+                v_index.astype(np.int32),
+                lower,
+                upper,
+                ref.solver.limit_margin,
+                ref.solver.limit_zone,
+                LIMIT_SCALE_FLOOR,
+            )
         self._codes = module.Code  # the compiled tick's result codes (defined in its C++)
         kernel.set_momentum_gains(np.asarray(self.momentum_task.kp, float), np.asarray(ki, float))
         kernel.set_posture_gains(self.posture_task.kp, np.asarray(posture_kd, float))

@@ -94,6 +94,33 @@ namespace wbc
     // 3.4 cm lateral CoM offset on two feet), given by set_numerics().
     double posture_gain = 1.0;
     int iterations = 1, calls = 0;
+    // The tasks' correction weighted away from the joints near their limits (GaussNewtonIK's
+    // limit_margin, limit_zone, LIMIT_SCALE_FLOOR; wbc.tasks.posture_reference), given by
+    // set_reference_limits(): the configuration and velocity index of each limited joint.
+    Eigen::VectorXi limit_q, limit_v;
+    VectorXd limit_lower, limit_upper, scale;
+    MatrixXd jac_scaled;
+    double limit_margin = 0.0, limit_zone = 1.0, limit_floor = 1.0;
+
+    /// scale = diag(S) at q (1 on the unweighted coordinates); false where S = I.
+    bool column_scales()
+    {
+      if (!(limit_margin > 0.0) || limit_q.size() == 0)
+        return false;
+      bool weighted = false;
+      scale.setOnes(model->nv);
+      for (Eigen::Index k = 0; k < limit_q.size(); ++k)
+      {
+        const double value = q[limit_q[k]];
+        const double distance = std::min(value - limit_lower[k], limit_upper[k] - value);
+        const double x = std::clamp((distance - limit_margin) / limit_zone, 0.0, 1.0);
+        const double s = std::max(x * x * (3.0 - 2.0 * x), limit_floor);
+        if (s != 1.0)
+          weighted = true;
+        scale[limit_v[k]] = s;
+      }
+      return weighted;
+    }
 
     PostureReference(const Model & m, const VectorXd & q0, const std::vector<int> & ids, int iters)
     : model(&m)
@@ -154,7 +181,12 @@ namespace wbc
         linearize(com);
         pinocchio::difference(m, q, q_nominal, pull);
         pull *= posture_gain;
-        gram.noalias() = jac * jac.transpose();
+        // dq = alpha p + S (J S)^+ (-e - alpha J p); S = I (no scaling) away from the limits
+        const bool weighted = column_scales();
+        if (weighted)
+          jac_scaled.noalias() = jac * scale.asDiagonal();
+        const MatrixXd & a = weighted ? jac_scaled : jac;
+        gram.noalias() = a * a.transpose();
         gram.diagonal().array() += damping;
         rhs.noalias() = jac * pull;
         rhs += err;
@@ -165,7 +197,10 @@ namespace wbc
         else
           y = gram.partialPivLu().solve(rhs);
         dq = pull;
-        dq.noalias() += jac.transpose() * y;
+        if (weighted)
+          dq.array() += scale.array() * (a.transpose() * y).array();
+        else
+          dq.noalias() += jac.transpose() * y;
         pinocchio::integrate(m, q, dq, q_next);
         q.swap(q_next);
         residual = dq.cwiseAbs().maxCoeff();
@@ -327,6 +362,37 @@ namespace wbc
       gn_converged_ = gn_converged;
       posture_gain_ = posture_gain;
       numerics_set_ = true;
+      configure_reference();
+    }
+
+    /// The posture reference's joint-limit weighting (GaussNewtonIK's limit_margin and
+    /// limit_zone, inverse_kinematics.LIMIT_SCALE_FLOOR): the configuration and velocity
+    /// indices of the limited joints, their limits; margin 0 switches it off.
+    void set_reference_limits(
+      const Eigen::VectorXi & q_index,
+      const Eigen::VectorXi & v_index,
+      const VectorXd & lower,
+      const VectorXd & upper,
+      double margin,
+      double zone,
+      double floor)
+    {
+      const Eigen::Index n = q_index.size();
+      if (v_index.size() != n || lower.size() != n || upper.size() != n)
+        throw std::invalid_argument("set_reference_limits: indices and limits of one size");
+      for (Eigen::Index k = 0; k < n; ++k)
+        if (q_index[k] < 0 || q_index[k] >= model_.nq || v_index[k] < 0
+            || v_index[k] >= model_.nv || !(upper[k] > lower[k]))
+          throw std::invalid_argument("set_reference_limits: an index or a range is invalid");
+      if (!(margin >= 0.0) || !(zone > 0.0) || !(floor > 0.0 && floor <= 1.0))
+        throw std::invalid_argument("set_reference_limits: margin >= 0, zone > 0, 0 < floor <= 1");
+      limit_q_ = q_index;
+      limit_v_ = v_index;
+      limit_lower_ = lower;
+      limit_upper_ = upper;
+      limit_margin_ = margin;
+      limit_zone_ = zone;
+      limit_floor_ = floor;
       configure_reference();
     }
 
@@ -668,6 +734,13 @@ namespace wbc
       reference_->damping = gn_damping_;
       reference_->converged_residual = gn_converged_;
       reference_->posture_gain = posture_gain_;
+      reference_->limit_q = limit_q_;
+      reference_->limit_v = limit_v_;
+      reference_->limit_lower = limit_lower_;
+      reference_->limit_upper = limit_upper_;
+      reference_->limit_margin = limit_margin_;
+      reference_->limit_zone = limit_zone_;
+      reference_->limit_floor = limit_floor_;
     }
 
     /// x <- N_Lambda x = x - Lambda^+ (Lambda x).
@@ -799,6 +872,9 @@ namespace wbc
     bool numerics_set_ = false;
     double pinv_damping_ = 0.0, infinity_ = 0.0;
     double gn_damping_ = 0.0, gn_converged_ = 0.0, posture_gain_ = 1.0;
+    Eigen::VectorXi limit_q_, limit_v_;
+    VectorXd limit_lower_, limit_upper_;
+    double limit_margin_ = 0.0, limit_zone_ = 1.0, limit_floor_ = 1.0;
     bool limits_ = false, qp_initialized_ = false;
     double regularization_ = 0.0, eps_abs_ = 0.0, eps_infeasible_ = 0.0, tolerance_ = 0.0;
     std::unique_ptr<proxsuite::proxqp::dense::QP<double>> qp_;
@@ -830,6 +906,7 @@ void wbc_expose_momentum_balance()
     .def("set_posture_gains", &MomentumBalanceKernel::set_posture_gains)
     .def("set_desired", &MomentumBalanceKernel::set_desired)
     .def("set_numerics", &MomentumBalanceKernel::set_numerics)
+    .def("set_reference_limits", &MomentumBalanceKernel::set_reference_limits)
     .def("set_qp", &MomentumBalanceKernel::set_qp)
     .def("reset_qp", &MomentumBalanceKernel::reset_qp)
     .def("set_qp_max_iter", &MomentumBalanceKernel::set_qp_max_iter)

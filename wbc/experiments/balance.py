@@ -149,6 +149,8 @@ class BalanceSpec:
         disturbance_observer: Estimate the joint-torque errors from the generalized momentum
             and the feet's measured wrenches and cancel them
             (:class:`wbc.controllers.DisturbanceObserver`; off by default).
+        reference_limits: Keep the postural reference off the URDF joint limits
+            (``momentum_balance(reference_limits=True)``; off by default).
         posture_stiffness_floor: Every joint's postural stiffness at least this [N·m/rad]
             (``momentum_balance(posture_stiffness_floor=...)``; 0: the preset's).
         joint_limits: Keep the URDF joint position and velocity limits in discrete time
@@ -215,6 +217,7 @@ class BalanceSpec:
     error_seed: int = 0
     observer: bool = False
     disturbance_observer: bool = False
+    reference_limits: bool = False
     posture_stiffness_floor: float = 0.0
     joint_limits: bool = False
     joint_acceleration_limit: float = DEFAULT_ACCELERATION_LIMIT
@@ -258,9 +261,13 @@ class BalanceSpec:
         for name in ("delay_ticks", "error_seed", "encoder_spike_tick", "encoder_spike_ticks"):
             require_integer(name, getattr(self, name), low=0)
         check_safety_fields(self)
-        for name in ("observer", "disturbance_observer"):
+        for name in ("observer", "disturbance_observer", "reference_limits"):
             if not isinstance(getattr(self, name), bool):
                 raise InvalidParameter(name, getattr(self, name), "must be true or false")
+        if self.reference_limits and self.law != "default":
+            raise InvalidParameter(
+                "reference_limits", self.reference_limits, "only the default law has a reference"
+            )
         if not isinstance(self.joint_limits, bool):
             raise InvalidParameter("joint_limits", self.joint_limits, "must be true or false")
         if not 0.0 <= require_number("mass_spread", self.mass_spread) < 1.0:
@@ -578,6 +585,7 @@ def run_balance(
         com_reference=reference,
         welded=welded,
         posture_stiffness_floor=spec.posture_stiffness_floor,
+        reference_limits=spec.reference_limits,
         joint_limits=spec.joint_limits,
         joint_acceleration_limit=spec.joint_acceleration_limit,
         control_period=spec.dt,

@@ -32,6 +32,17 @@ residual tolerance: damping leaves a residual of order λ at the fixed point). W
 levels, every (Jᵢ Pᵢ₋₁)⁺ is a truncated SVD whose cut-off is relative to the unprojected Jᵢ,
 so that a direction already taken by a higher level is not inverted from round-off.
 
+Joint limits (``limit_margin`` > 0, ``limit_zone``): the tasks' correction is weighted so that
+it avoids the joints near their URDF limits. With d_j the distance of joint j to its nearer
+limit, s_j = smoothstep((d_j − margin) / zone) (clipped to [0, 1], floored at
+:data:`LIMIT_SCALE_FLOOR`; 1 farther than margin + zone from both limits) and S = diag(s), the
+step is taken in z = S⁻¹ dq: every level's Jacobian becomes J S, the pull S⁻¹ α p, and
+dq = S z. With one level that is dq = α p + S (J S)⁺ (−e − α J p), the weighted least-norm
+correction (weights 1 / s_j²): a joint within the margin of a limit is left to the pull,
+which goes toward the reference posture. Where every s_j = 1 the step is the unweighted one,
+bit for bit (no scaling is applied). Only joints of one configuration coordinate with finite
+limits are weighted.
+
 The kinematics are refreshed once per linearization (``pin.jacobianCenterOfMass``, which
 also runs the forward kinematics and the joint Jacobians, then ``pin.updateFramePlacements``);
 tasks read ``data`` and never call the kinematics themselves.
@@ -51,6 +62,34 @@ from .centroidal import solve_spd
 from .workspace import PinocchioWorkspace
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+LIMIT_SCALE_FLOOR = 1e-3
+"""The smallest column scale s_j of a joint at (or past) its limit margin: its share of the
+tasks' correction is s_j² = 10⁻⁶ of an unweighted joint's (module docstring)."""
+
+
+def limit_scales(
+    q: np.ndarray,
+    q_index: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    margin: float,
+    zone: float,
+) -> np.ndarray:
+    """The column scales s_j of the limited joints at q (module docstring), shape (n,).
+
+    Args:
+        q: Configuration, shape (nq,).
+        q_index: The configuration index of each limited joint, shape (n,).
+        lower: Their lower limits, shape (n,) [rad or m].
+        upper: Their upper limits, shape (n,).
+        margin: Distance to a limit below which s = floor [rad or m].
+        zone: Width of the band over which s rises from the floor to 1 [rad or m].
+    """
+    values = q[q_index]
+    distance = np.minimum(values - lower, upper - values)
+    x = np.clip((distance - margin) / zone, 0.0, 1.0)
+    return np.maximum(x * x * (3.0 - 2.0 * x), LIMIT_SCALE_FLOOR)
 
 
 class KinematicTask(Protocol):
@@ -179,10 +218,15 @@ class GaussNewtonIK(PinocchioWorkspace):
         posture_gain: α ∈ (0, 1], the gain of the posture pull (module docstring): 1 is
             plain Gauss–Newton; below 1 the pull converges where plain Gauss–Newton
             oscillates, to the same fixed point.
+        limit_margin: Keep the tasks' correction off the joints within this distance of
+            their URDF limits [rad or m] (module docstring); 0: no weighting.
+        limit_zone: Width of the band beyond the margin where the weighting fades out
+            [rad or m] (used with ``limit_margin`` > 0).
 
     Raises:
-        InvalidParameter: No task, a negative damping, a non-positive max_step, or a
-            posture_gain outside (0, 1].
+        InvalidParameter: No task, a negative damping, a non-positive max_step, a
+            posture_gain outside (0, 1], a negative limit_margin or a non-positive
+            limit_zone.
     """
 
     def __init__(
@@ -195,6 +239,8 @@ class GaussNewtonIK(PinocchioWorkspace):
         rcond: float = 1e-10,
         max_step: float = math.inf,
         posture_gain: float = 1.0,
+        limit_margin: float = 0.0,
+        limit_zone: float = 0.05,
     ) -> None:
         if not tasks:
             raise InvalidParameter("tasks", tasks, "needs at least one task")
@@ -204,6 +250,10 @@ class GaussNewtonIK(PinocchioWorkspace):
             raise InvalidParameter("max_step", max_step, "must be > 0")
         if not (0.0 < posture_gain <= 1.0):
             raise InvalidParameter("posture_gain", posture_gain, "must be in (0, 1]")
+        if not (math.isfinite(limit_margin) and limit_margin >= 0.0):
+            raise InvalidParameter("limit_margin", limit_margin, "must be finite and >= 0")
+        if not (math.isfinite(limit_zone) and limit_zone > 0.0):
+            raise InvalidParameter("limit_zone", limit_zone, "must be finite and > 0")
         self.model = model
         self.data = model.createData()
         self.tasks = list(tasks)
@@ -220,6 +270,26 @@ class GaussNewtonIK(PinocchioWorkspace):
         # all coordinates free: plain slices instead of fancy indexing
         self._all_free = len(self.free) == model.nv
         self._dq = np.zeros(model.nv)
+        self.limit_margin = float(limit_margin)
+        self.limit_zone = float(limit_zone)
+        # the weighted joints: one configuration coordinate, finite limits, free
+        position = {int(i): k for k, i in enumerate(self.free)}
+        q_idx, v_idx, low, high = [], [], [], []
+        for joint in list(model.joints)[1:]:
+            if joint.nq != 1 or joint.nv != 1 or joint.idx_v not in position:
+                continue
+            lo, hi = model.lowerPositionLimit[joint.idx_q], model.upperPositionLimit[joint.idx_q]
+            if math.isfinite(lo) and math.isfinite(hi) and hi > lo:
+                q_idx.append(joint.idx_q)
+                v_idx.append(position[joint.idx_v])
+                low.append(lo)
+                high.append(hi)
+        self._limited = (
+            np.array(q_idx, dtype=int),
+            np.array(v_idx, dtype=int),
+            np.array(low, dtype=float),
+            np.array(high, dtype=float),
+        )
 
     def linearize(self, q: np.ndarray) -> None:
         """Refresh the kinematics at q and every level's residual and Jacobian."""
@@ -271,7 +341,8 @@ class GaussNewtonIK(PinocchioWorkspace):
             pull = pull[self.free]
         if self.posture_gain != 1.0:
             pull *= self.posture_gain
-        step = pull
+        scale = self.column_scales(q)
+        step = pull if scale is None else pull / scale
         projector: np.ndarray | None = None  # P_{i-1}; None: the identity
         # The SVD path works on a fresh (m, n_free) copy, as the standing solver always has:
         # LAPACK's round-off depends on the buffer's memory layout, and the standing
@@ -279,13 +350,15 @@ class GaussNewtonIK(PinocchioWorkspace):
         view = self._all_free and self.damping > 0.0
         for i, level in enumerate(self.levels):
             jac = level.jac if view else level.jac[:, self.free]
+            if scale is not None:
+                jac = jac * scale
             rhs = jac @ step
             np.add(rhs, level.err, out=rhs)
             np.negative(rhs, out=rhs)
             last = i + 1 == len(self.levels)
             if projector is None and last:
                 step = step + self._pinv_apply(level, jac, rhs)
-                continue
+                break
             if projector is None:
                 a, a_pinv = jac, np.linalg.pinv(jac, rcond=self.rcond)
                 projector = np.eye(len(self.free))
@@ -294,7 +367,27 @@ class GaussNewtonIK(PinocchioWorkspace):
                 a_pinv = self._projected_pinv(jac, a)
             step = step + a_pinv @ rhs
             projector = projector - a_pinv @ a
-        return step
+        return step if scale is None else step * scale
+
+    @property
+    def limits(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The weighted joints' (q index, index among the free coordinates, lower, upper).
+
+        Each shape (n,): joints of one configuration coordinate with finite limits.
+        """
+        return self._limited
+
+    def column_scales(self, q: np.ndarray) -> np.ndarray | None:
+        """S's diagonal on the free coordinates at q, shape (n_free,), or None where it is I."""
+        if self.limit_margin <= 0.0 or not len(self._limited[0]):
+            return None
+        q_idx, v_idx, low, high = self._limited
+        s = limit_scales(q, q_idx, low, high, self.limit_margin, self.limit_zone)
+        if (s == 1.0).all():
+            return None
+        scale = np.ones(len(self.free))
+        scale[v_idx] = s
+        return scale
 
     def step(self, q: np.ndarray) -> np.ndarray:
         """Linearize at q and return the tangent step dq, shape (nv,) (the buffer is reused).

@@ -39,6 +39,29 @@ the reference trails the nearest configuration by ≈ 1/α ticks in the tasks' n
 :func:`wbc.analysis.com_offset.reference_iteration_radius` measures the radius.
 """
 
+LIMIT_MARGIN = 0.02
+"""With ``reference_limits`` (:class:`wbc.controllers.MomentumBalanceController`), the
+reference keeps the tasks' correction off a joint within this distance of its URDF limits
+[rad] (:class:`wbc.model.inverse_kinematics.GaussNewtonIK`'s ``limit_margin``).
+
+Why: the nearest posture to the nominal one that puts iCub's CoM 5 cm to the side of its
+two feet's middle has ``r_hip_roll`` at 0.315 rad, past its 0.297 limit (the CoM 3 cm off
+and a 2 cm model error, issue #16), and the robot follows the reference there. With the
+weighting the other joints (the other hip, the ankles, the torso) take that share, and the
+smoothstep leaves the joint settling inside the band (5 and 8 cm: ≥ 0.038 rad from every
+limit). 0.02 rad plus the band: the joints track q^d to a few hundredths of a radian under
+the issue's hardware errors (the 20 mm ±y runs then stay 0.039 rad inside).
+
+Off by default: the unweighted reference puts the CoM over either sole (10–12.6 cm to the
+side) with ``l_hip_roll`` or ``r_hip_roll`` 0.19–0.23 rad *past* its limit, which the
+simulator does not stop; within the limits the weighted Gauss–Newton does not settle there
+(no posture meets the CoM with every joint inside the margin)."""
+LIMIT_ZONE = 0.04
+"""Width of the band beyond :data:`LIMIT_MARGIN` over which the weighting fades out [rad]:
+joints farther than 0.06 rad from both limits are not weighted. iCub's standing posture
+has every joint at least 0.093 rad inside (the shoulder pitches) and the 3 cm lateral
+sinusoid at least 0.080, so there the reference is the unweighted one, bit for bit."""
+
 
 class ComConsistentPosture(PinocchioWorkspace):
     """q^d(t): the configuration nearest the nominal posture whose CoM is x_com^d(t).
@@ -46,7 +69,8 @@ class ComConsistentPosture(PinocchioWorkspace):
     The feet stay at their placements in the nominal configuration q^d(0); among the
     configurations that meet the feet and put the CoM at the target, the reference is the
     one nearest the nominal posture: Gauss–Newton steps ``dq = α p + J⁺ (−e − α J p)``, p the
-    difference to the nominal posture and α = :data:`POSTURE_GAIN`, on the configuration
+    difference to the nominal posture and α = :data:`POSTURE_GAIN` (J⁺ optionally weighted away
+    from the joints near their limits, ``limit_margin``), on the configuration
     manifold with ``pin.integrate``
     (:class:`wbc.model.inverse_kinematics.GaussNewtonIK` over one
     :class:`~wbc.model.inverse_kinematics.FramePlacementTask` per foot and a
@@ -64,6 +88,9 @@ class ComConsistentPosture(PinocchioWorkspace):
         iterations: Gauss–Newton steps per :meth:`update`.
         posture_gain: α ∈ (0, 1] of the pull toward the nominal posture (1: plain
             Gauss–Newton, which oscillates past a 3.4 cm CoM offset on iCub's two feet).
+        limit_margin: Weight the tasks' correction away from the joints within this
+            distance of their URDF limits [rad] (:data:`LIMIT_MARGIN` is the one the
+            controller's ``reference_limits`` uses); 0, the default: unweighted.
     """
 
     def __init__(
@@ -73,6 +100,7 @@ class ComConsistentPosture(PinocchioWorkspace):
         contacts: Sequence[str],
         iterations: int = 1,
         posture_gain: float = POSTURE_GAIN,
+        limit_margin: float = 0.0,
     ) -> None:
         if not isinstance(iterations, int) or iterations < 1:
             raise InvalidParameter("iterations", iterations, "must be an integer >= 1")
@@ -99,6 +127,8 @@ class ComConsistentPosture(PinocchioWorkspace):
             robot.elastic_v,
             damping=GN_DAMPING,
             posture_gain=posture_gain,
+            limit_margin=limit_margin,
+            limit_zone=LIMIT_ZONE,
         )
         self._t: float | None = None
         self._target: np.ndarray | None = None
@@ -131,6 +161,8 @@ class ComConsistentPosture(PinocchioWorkspace):
             self.robot.elastic_v,
             damping=GN_DAMPING,
             posture_gain=self.solver.posture_gain,
+            limit_margin=self.solver.limit_margin,
+            limit_zone=self.solver.limit_zone,
         )
         self._residual = np.inf
 
