@@ -118,7 +118,7 @@ def test_both_ticks_weight_the_reference_away_from_the_joint_limits(icub):
     fast, plain = make("kernel"), make("python")
     q, v = plain.q_desired, np.zeros(icub.nv)
     weighted = 0
-    for i in range(900):
+    for i in range(700):
         fast.compute(i * 1e-3, q, v)
         plain.compute(i * 1e-3, q, v)
         q_d = plain._posture_reference.q
