@@ -36,10 +36,12 @@ def test_balance_with_the_disturbance_observer(tmp_path):
     robot in tests/controllers/test_disturbance_observer.py) is held through 1 s."""
     out = tmp_path / "dist.json"
     argv = ["balance", "--duration", "1.0", "--gain-spread", "0.1", "--error-seed", "740963"]
-    code = main([*argv, "--disturbance-observer", "on", "--observer", "on", "--json", str(out)])
+    options = ["--disturbance-observer", "on", "--observer", "on", "--reference-limits", "on"]
+    code = main([*argv, *options, "--json", str(out)])
     assert code == 0
     result = json.loads(out.read_text())
     assert result["spec"]["disturbance_observer"] is True and result["spec"]["observer"]
+    assert result["spec"]["reference_limits"] is True
     assert result["bounded"] is True and result["joint_error_max_rad"] < 0.3
 
 
