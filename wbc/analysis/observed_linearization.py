@@ -8,6 +8,7 @@ evaluation of the dynamics and integrated as states of its own.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
@@ -80,14 +81,29 @@ def linearize_observed(
     """
     start = time.perf_counter()
     loop = _ObservedLoop(observer, t)
-    n = 2 * loop.ns + 12
+    return _augmented_linearization(loop, loop.augmented_rates, 12, eps, start)
+
+
+def _augmented_linearization(
+    loop: RigidClosedLoop,
+    rates: Callable[[np.ndarray], np.ndarray],
+    n_extra: int,
+    eps: float,
+    start: float,
+) -> Linearization:
+    """Central differences of ``rates`` at z = 0, z = (s, ṡ, n_extra observer states).
+
+    Steps ``eps`` on the loop's states and ``eps`` × 10⁴ on the observer's (their units are
+    N and N·m, the loop's rad and rad/s).
+    """
+    n = 2 * loop.ns + n_extra
     steps = np.full(n, eps)
-    steps[-12:] = eps * 1e4
+    steps[2 * loop.ns :] = eps * 1e4
     a_mat = np.zeros((n, n))
     for i in range(n):
         dz = np.zeros(n)
         dz[i] = steps[i]
-        a_mat[:, i] = (loop.augmented_rates(dz) - loop.augmented_rates(-dz)) / (2 * steps[i])
+        a_mat[:, i] = (rates(dz) - rates(-dz)) / (2 * steps[i])
     eig = np.linalg.eigvals(a_mat)
     eig = eig[np.argsort(-eig.real, kind="stable")]
     return Linearization(a_mat, eig, loop.basis, time.perf_counter() - start)
@@ -155,14 +171,4 @@ def linearize_disturbance_observed(
     """
     start = time.perf_counter()
     loop = _DisturbanceLoop(observer, t, eps)
-    n = 2 * loop.ns + loop.robot.nv
-    steps = np.full(n, eps)
-    steps[2 * loop.ns :] = eps * 1e4
-    a_mat = np.zeros((n, n))
-    for i in range(n):
-        dz = np.zeros(n)
-        dz[i] = steps[i]
-        a_mat[:, i] = (loop.augmented_rates(dz) - loop.augmented_rates(-dz)) / (2 * steps[i])
-    eig = np.linalg.eigvals(a_mat)
-    eig = eig[np.argsort(-eig.real, kind="stable")]
-    return Linearization(a_mat, eig, loop.basis, time.perf_counter() - start)
+    return _augmented_linearization(loop, loop.augmented_rates, loop.robot.nv, eps, start)
