@@ -175,7 +175,7 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
         reference_limits: Keep the ``default`` law's postural reference q^d off the URDF
             joint limits: its Gauss–Newton correction is weighted away from the joints
             within :data:`wbc.tasks.posture_reference.LIMIT_MARGIN` (+ ``LIMIT_ZONE``) of a
-            limit (both ticks). Off by default (its docstring says why).
+            limit (both ticks). Off by default (``LIMIT_MARGIN``'s docstring says why).
     """
 
     def __init__(
