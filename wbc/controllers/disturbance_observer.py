@@ -141,7 +141,6 @@ class DisturbanceObserver(PinocchioWorkspace):
         self._momentum0: np.ndarray | None = None
         self._integral = np.zeros(nv)
         self._known: np.ndarray | None = None  # Sᵀ τ + k of the last tick
-        self._jac = np.zeros((6 * len(self._frames), nv))
         self._wrench_scale = np.tile([1.0, 1.0, 1.0] + [FOOT_TORQUE_LENGTH] * 3, len(self._frames))
         self._last_t: float | None = None
 
@@ -202,14 +201,19 @@ class DisturbanceObserver(PinocchioWorkspace):
             wrenches: The contacts' measured wrenches, shape (n_c, 6), LOCAL_WORLD_ALIGNED
                 at each contact frame's origin [N, N·m].
         """
+        return self._terms(q, v, wrenches, self.feet_jacobian(q))
+
+    def _terms(
+        self, q: np.ndarray, v: np.ndarray, wrenches: np.ndarray, feet_jacobian: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`generalized_terms` with the feet's Jacobian at q already computed."""
         model, data = self.robot.model, self._data
         gravity = pin.computeGeneralizedGravity(model, data, q).copy()
         # M ν = RNEA(q, 0, ν) − g: O(n), and no triangle of the CRBA to complete
         momentum = pin.rnea(model, data, q, self._zero_v, v) - gravity
         coriolis = pin.computeCoriolisMatrix(model, data, q, v)
-        self._jac = self.feet_jacobian(q)
         w = np.asarray(wrenches, dtype=float).reshape(-1)
-        known = coriolis.T @ v - gravity + self.robot.elastic_torque(q, v) + self._jac.T @ w
+        known = coriolis.T @ v - gravity + self.robot.elastic_torque(q, v) + feet_jacobian.T @ w
         return momentum, known
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray, residual: np.ndarray) -> np.ndarray:
@@ -237,7 +241,8 @@ class DisturbanceObserver(PinocchioWorkspace):
         """
         start = time.perf_counter()
         q, v = self.robot.check_state(q, v)
-        momentum, known = self.generalized_terms(q, v, self.wrenches())
+        jac = self.feet_jacobian(q)  # for the terms and the correction
+        momentum, known = self._terms(q, v, self.wrenches(), jac)
         finite = bool(np.isfinite(momentum).all() and np.isfinite(known).all())
         if self._momentum0 is None:
             if finite:
@@ -250,7 +255,7 @@ class DisturbanceObserver(PinocchioWorkspace):
                 self.residual = residual
         self._last_t = t
         tau = np.asarray(self.controller.compute(t, q, v), dtype=float)
-        tau = tau + self.correction(self.residual, self._jac)
+        tau = tau + self.correction(self.residual, jac)
         if finite:
             self._known = known
             self._known[self._act] += tau

@@ -605,22 +605,23 @@ def run_balance(
     )
     if spec.seed is not None:
         sim.reset(seed=spec.seed)
-    if spec.observer:  # the feet's F/T sensors, through the measurement model
+    if spec.observer or spec.disturbance_observer:  # the feet's F/T sensors (measurement model)
         rows = [sim.contact_names.index(c) for c in contacts]
+
+        def measured_wrenches() -> np.ndarray:
+            return sim.measure().wrenches[rows]
+
         inner = controller.controller if steered else controller
-        # with the disturbance observer the feet already carry the model error's wrench
-        # (its correction goes through them): the CoM observer then only shifts the reference
-        observed = ComOffsetObserver(
-            inner,
-            lambda: sim.measure().wrenches[rows],
-            feedforward=not spec.disturbance_observer,
-        )
-        controller = SeriesElasticController(robot, observed) if steered else observed
-    if spec.disturbance_observer:  # outside the CoM observer: it sees the torques sent
-        rows = [sim.contact_names.index(c) for c in contacts]
-        inner = controller.controller if steered else controller
-        disturbed = DisturbanceObserver(inner, lambda: sim.measure().wrenches[rows])
-        controller = SeriesElasticController(robot, disturbed) if steered else disturbed
+        if spec.observer:
+            # with the disturbance observer the feet already carry the model error's wrench
+            # (its correction goes through them): the CoM observer then only shifts the
+            # reference
+            inner = ComOffsetObserver(
+                inner, measured_wrenches, feedforward=not spec.disturbance_observer
+            )
+        if spec.disturbance_observer:  # outside the CoM observer: it sees the torques sent
+            inner = DisturbanceObserver(inner, measured_wrenches)
+        controller = SeriesElasticController(robot, inner) if steered else inner
     if any(spec.push_force):
         sim.add_push(
             spec.push_frame, spec.push_force, start=spec.push_start, duration=spec.push_duration
