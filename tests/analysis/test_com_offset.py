@@ -185,7 +185,10 @@ def test_frictional_feet_hold_the_com_moved_over_the_left_sole(icub):
     by minimum jerk in 1.5 s and is held 0.5 s. The unloading right foot keeps its place:
     0.015 mm measured; with the QP's separate pyramid, CoP and torsion rows alone (no
     ``corner_torsion``) it slid 51 mm, the four corner contacts unable to produce the wrench
-    asked. Every QP is OK and the CoM ends on its reference (4e-6 m measured)."""
+    asked. Every QP is OK and the CoM ends on its reference (4e-6 m measured). With
+    ``reference_limits`` every joint stays inside its URDF range (closest 0.0045 rad measured,
+    the joints trailing q^d in this fast 1.5 s shift; 0.025 rad when it takes 3 s;
+    the unweighted reference takes ``r_hip_roll`` 0.2 rad past its limit)."""
     contacts = icub.contact_set("two-feet")
     model, data = icub.model, icub.model.createData()
     q0 = icub.standing_configuration(contacts)
@@ -194,9 +197,15 @@ def test_frictional_feet_hold_the_com_moved_over_the_left_sole(icub):
     centre_y = left[1] + 0.5 * sum(icub.contact("l_sole").y_range)
     dy = centre_y - pin.centerOfMass(model, data, q0)[1]
     reference = MinimumJerk(displacement=(0.0, dy, 0.0), duration=1.5)
-    ctrl = momentum_balance(icub, contacts, com_reference=reference, backend="python")
+    ctrl = momentum_balance(
+        icub, contacts, com_reference=reference, backend="python", reference_limits=True
+    )
     sim = Simulator(icub, contact_model="frictional", q0=ctrl.q_desired, contacts=contacts)
     log = wbc.run(sim, ctrl, 2.0, progress=False)
+    lower, upper = icub.model.lowerPositionLimit, icub.model.upperPositionLimit
+    joints = np.asarray(log.q)[:, icub.actuated_q]
+    margin = np.minimum(joints - lower[icub.actuated_q], upper[icub.actuated_q] - joints)
+    assert margin.min() > 0.0
     foot = icub.contact("r_sole").frame_id
     pin.framesForwardKinematics(model, data, log.q[0])
     start = data.oMf[foot].translation.copy()

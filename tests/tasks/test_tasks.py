@@ -335,6 +335,39 @@ def test_com_consistent_posture_keeps_off_the_joint_limits(robot, dy):
         np.testing.assert_allclose(foot.translation, foot0.translation, atol=1e-9)
 
 
+@pytest.mark.parametrize("sole", ["l_sole", "r_sole"])
+def test_com_consistent_posture_reaches_either_sole_inside_the_limits(robot, sole):
+    # Issue 15's "CoM over either sole's centre" on two feet: the unweighted reference gets
+    # there with the far hip roll 0.2 rad past its 0.297 limit; the weighted one meets the
+    # CoM and the feet with every joint more than LIMIT_MARGIN inside (measured 0.0325 rad on
+    # either side). Such postures exist: a bounded least-squares solve (SLSQP, every joint
+    # bounded 0.1 rad inside its limits) finds one too (scratch check, not repeated here).
+    from wbc.tasks.posture_reference import LIMIT_MARGIN
+
+    q_nom = robot.q0
+    model, data = robot.model, robot.model.createData()
+    com0 = pin.centerOfMass(model, data, q_nom).copy()
+    pin.framesForwardKinematics(model, data, q_nom)
+    contact = robot.contact(sole)
+    centre = data.oMf[contact.frame_id].act(contact.center)
+    goal = com0.copy()
+    goal[:2] = centre[:2]
+    feet0 = placements(robot, q_nom, TWO)
+    weighted = ComConsistentPosture(robot, q_nom, TWO, limit_margin=LIMIT_MARGIN)
+    plain = ComConsistentPosture(robot, q_nom, TWO)
+    n = 3000  # 3 s of 1 ms ticks by minimum jerk, as the closed loops move it
+    for k in range(n + 1500):  # then (1 − α)^1500: converged
+        s = min(k / n, 1.0)
+        target = com0 + (10 * s**3 - 15 * s**4 + 6 * s**5) * (goal - com0)
+        q, q_plain = weighted.update(k * 1e-3, target), plain.update(k * 1e-3, target)
+    assert joint_margins(robot, q_plain).min() < -0.15
+    assert joint_margins(robot, q).min() > LIMIT_MARGIN
+    np.testing.assert_allclose(pin.centerOfMass(model, data, q), goal, atol=1e-9)
+    for foot, foot0 in zip(placements(robot, q, TWO), feet0, strict=True):
+        np.testing.assert_allclose(foot.translation, foot0.translation, atol=1e-9)
+        np.testing.assert_allclose(foot.rotation, foot0.rotation, atol=1e-9)
+
+
 def test_com_consistent_posture_is_unweighted_away_from_the_limits(robot):
     # a 3 cm lateral CoM motion keeps every joint farther than the weighting's band: the
     # weighted reference is the unweighted one bit for bit (no scaling is applied at all)

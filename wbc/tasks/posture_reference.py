@@ -52,10 +52,13 @@ smoothstep leaves the joint settling inside the band (5 and 8 cm: ≥ 0.038 rad 
 limit). 0.02 rad plus the band: the joints track q^d to a few hundredths of a radian under
 the issue's hardware errors (the 20 mm ±y runs then stay 0.039 rad inside).
 
-Off by default: the unweighted reference puts the CoM over either sole (10–12.6 cm to the
-side) with ``l_hip_roll`` or ``r_hip_roll`` 0.19–0.23 rad *past* its limit, which the
-simulator does not stop; within the limits the weighted Gauss–Newton does not settle there
-(no posture meets the CoM with every joint inside the margin)."""
+Off by default. The unweighted reference puts the CoM over either sole's centre with
+``l_hip_roll`` or ``r_hip_roll`` 0.20–0.23 rad *past* its limit, which the simulator does
+not stop; the weighted one gets there with every joint ≥ 0.0325 rad inside. It does not
+settle 1–2 cm farther out (q^d moving 7–13 mrad a tick), although postures meeting those
+CoMs 0.02 rad inside every limit exist: at a fixed point of the weighted step a joint's
+distance to its nominal angle is its weight times its share of the tasks' multiplier, and
+the weight's slope in the band makes that fixed point repel (README)."""
 LIMIT_ZONE = 0.04
 """Width of the band beyond :data:`LIMIT_MARGIN` over which the weighting fades out [rad]:
 joints farther than 0.06 rad from both limits are not weighted. iCub's standing posture
