@@ -352,6 +352,7 @@ def _cmd_yoga(args: argparse.Namespace) -> int:
         seed=args.seed,
         postures=args.postures,
         contact_transition=args.contact_transition,
+        reference_limits=args.reference_limits == "on",
         keep_series=bool(args.plot or args.record),
         viewer=viewer,
     )
@@ -367,6 +368,8 @@ def _cmd_yoga(args: argparse.Namespace) -> int:
         "touchdown_peak_force_n",
         "swing_foot_tracking_rms_mm",
         "com_error_rms_mm",
+        "joint_error_max_rad",
+        "joint_position_margin_min_rad",
         "duration_s",
     ):
         value = summary[key]
@@ -603,6 +606,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         help="contact force ramp [s] (default: the robot's [yoga]; 0: the abrupt switch)",
+    )
+    yoga.add_argument(
+        "--reference-limits",
+        choices=("on", "off"),
+        default="off",
+        help="keep the postural reference off the URDF joint limits",
     )
     yoga.add_argument("--seed", type=int, default=None, help="perturb the initial state")
     yoga.add_argument("--json", default=None, help="write the summary as JSON")

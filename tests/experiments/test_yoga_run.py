@@ -58,3 +58,26 @@ def test_example_smoke(capsys):
     lines = [line.split() for line in out.splitlines() if line.startswith("  ") and ".." in line]
     assert [line[-1] for line in lines] == ["two_feet", "com_to_left"]
     assert float(lines[0][2]) == pytest.approx(1.0, abs=1e-9)  # two_feet ends after settle
+
+
+def test_shortened_yoga_with_the_swing_foot_in_the_reference_only():
+    """``swing_tracking_kp = 0``: the swing foot is a task of q^d only. The joints then stay
+    near q^d (max |q − q^d| 0.33 rad measured; with the dynamic-level tracking of the test
+    above, 1.40 rad, the arms) and the stance does not creep (0.05 mm), but the swing foot
+    lags its fast shortened targets (16.5 mm RMS, not asserted: the trade-off of the README's
+    YOGA++ section). Bounds: twice the measured values, and the acceptance's slip."""
+    base = robot_spec("icub").yoga
+    spec = replace(
+        base,
+        postures=tuple(replace(p, duration=0.8, hold=0.2) for p in base.postures[:2]),
+        settle=0.3,
+        lift_duration=1.0,
+        com_duration=2.0,
+        swing_tracking_kp=0.0,
+    )
+    result = run_yoga("icub", side="left", spec=spec, duration=20.0)
+    assert result.completed and not result.fell
+    assert set(result.qp_status_counts) == {"OK"}
+    assert result.max_stance_slip_mm < 1.0
+    assert result.joint_error_max_rad < 0.66
+    assert result.swing_foot_tracking_rms_mm > 1.0  # the task was not tracked by the torques

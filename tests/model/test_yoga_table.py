@@ -47,6 +47,11 @@ def test_a_good_table_reads_as_declared(tmp_path):
     spec = read_robot_spec(path).yoga
     assert isinstance(spec, YogaSpec)
     assert spec.lift_height == 0.05 and spec.com_duration == 3.0  # given, and the default
+    assert spec.swing_tracking_kp == 400.0
+    path.write_text(
+        'urdf = "x.urdf"\n' + GOOD.replace("lift_height", "swing_tracking_kp = 0.0\nlift_height")
+    )
+    assert read_robot_spec(path).yoga.swing_tracking_kp == 0.0
     (posture,) = spec.postures
     assert (posture.name, posture.duration, posture.hold) == ("knee_up", 2.0, 0.5)
     assert posture.joints_deg == {"r_knee": -60.0, "r_hip_pitch": 40.0}
@@ -65,6 +70,7 @@ def test_a_good_table_reads_as_declared(tmp_path):
         ("hold = 0.5", "hodl = 0.5", "unknown key 'hodl'"),
         ("lift_height = 0.05", "lift_height = 0.0", "lift_height: expected a number > 0"),
         ("lift_height = 0.05", "lift = 0.05", "unknown key 'lift'"),
+        ("lift_height = 0.05", "swing_tracking_kp = -1.0", "swing_tracking_kp: expected a"),
         ('name = "knee_up"\n', "", "name: missing required key"),
     ],
 )

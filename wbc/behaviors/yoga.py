@@ -93,10 +93,6 @@ SPEED_RAMP = 0.05
 #: in one tick: a spike in q̈^d).
 ARRIVAL_SETTLE = 0.2
 SWING_TASK = "swing"
-SWING_TRACKING_KP = 400.0
-"""K_p [1/s²] of the swing foot's tracking at the dynamic level (``FrameTask(tracking_kp=)``;
-K_d critically damped, 40 1/s): the frame task alone shapes q^d, which the joints follow to
-1–2°, 1–3 cm at the foot."""
 
 
 @dataclass(frozen=True)
@@ -481,7 +477,8 @@ class YogaBehavior:
             if self._make_task is None:
                 from ..tasks import FrameTask
 
-                self._make_task = partial(FrameTask, tracking_kp=SWING_TRACKING_KP)
+                kp = self.spec.swing_tracking_kp
+                self._make_task = partial(FrameTask, tracking_kp=kp if kp > 0.0 else None)
             frame = self.robot.contact(self._swing).frame
             task = self._make_task(self.robot, frame, name=SWING_TASK)
             placement, velocity, acceleration = reference.sample(t)

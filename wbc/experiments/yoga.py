@@ -22,6 +22,13 @@ key                                 meaning
                                     its descent to the end of its loading ramp [N]
 ``swing_foot_tracking_rms_mm``      RMS of ‖p_W − p*_W‖ while the swing-foot task is on [mm]
 ``com_error_rms_mm``                RMS of the horizontal ‖x_com − x_com^d‖ (sensors) [mm]
+``joint_error_max_rad``             max over ticks of max_j |q_j − q^d_j| (the controller's
+                                    joint error against its postural reference) [rad]
+``joint_position_margin_min_rad``   closest approach of an actuated joint to its URDF position
+                                    limits over the run [rad] (negative: past a limit, which
+                                    the simulators do not stop)
+``reference_limits``                whether the postural reference was kept off the limits
+                                    (``momentum_balance(reference_limits=...)``)
 ``duration_s``                      simulated time [s]
 ==================================  ===========================================================
 """
@@ -43,7 +50,7 @@ from ..model.registry import YogaSpec, robot_spec
 from ..model.robot import Robot
 from ..simulation.run import Tick, run
 from ..simulation.simulator import Simulator
-from .outcomes import SOLE_LIFT_M, FallDetector
+from .outcomes import SOLE_LIFT_M, FallDetector, LimitMonitor
 
 YOGA_SIMULATORS = ("frictional", "mujoco", "rigid")
 #: A tick is "at a switch" within this time of a contact change [s].
@@ -73,6 +80,9 @@ class YogaResult:
     touchdown_peak_force_n: float
     swing_foot_tracking_rms_mm: float
     com_error_rms_mm: float
+    joint_error_max_rad: float
+    joint_position_margin_min_rad: float
+    reference_limits: bool
     duration_s: float
     wall_time_s: float
     series: dict[str, Any] = field(default_factory=dict, repr=False)
@@ -105,6 +115,7 @@ def run_yoga(
     postures: int | None = None,
     spec: YogaSpec | None = None,
     contact_transition: float | None = None,
+    reference_limits: bool = False,
     dt: float = 1e-3,
     keep_series: bool = False,
     viewer: Any = None,
@@ -123,6 +134,9 @@ def run_yoga(
         spec: Yoga table (default: the robot's ``[yoga]``).
         contact_transition: Override the table's contact ramp [s]; 0 is the abrupt switch
             (a contact leaves or joins the QP at once), for comparison.
+        reference_limits: Keep the postural reference q^d off the URDF joint limits
+            (``momentum_balance(reference_limits=...)``); False: the unweighted reference,
+            which puts iCub's hip roll past its limit with the CoM over a sole.
         dt: Control period [s].
         keep_series: Keep the time series in ``result.series`` (for plots and replays).
         viewer: Optional viewer with ``display(q, t, com_ref=..., contact_forces=...)``.
@@ -154,7 +168,9 @@ def run_yoga(
         ramp = require_positive("contact_transition", contact_transition, allow_zero=True)
         spec = replace(spec, contact_transition=ramp)
     contacts = robot.contact_set("two-feet")
-    controller = momentum_balance(robot, contacts, law="default")
+    controller = momentum_balance(
+        robot, contacts, law="default", reference_limits=reference_limits
+    )
     simulator = Simulator(
         robot,
         dt=dt,
@@ -197,6 +213,7 @@ def run_yoga(
     behavior.machine.stop(end)
     result = meter.result(robot.name, sim, side, end, diverged_at, wall)
     result.contact_transition_s = behavior.spec.contact_transition
+    result.reference_limits = reference_limits
     return result
 
 
@@ -214,6 +231,8 @@ class _YogaMeter:
     ) -> None:
         self.robot, self.sim, self.behavior = robot, sim, behavior
         self.falls = FallDetector(robot, (), sim.q)
+        self.limits = LimitMonitor(robot)
+        self.joint_error = 0.0
         self.statuses: Counter[str] = Counter()
         self.prev_tau: np.ndarray | None = None
         self.jumps: list[tuple[float, float]] = []
@@ -242,6 +261,8 @@ class _YogaMeter:
         if self.prev_tau is not None:
             self.jumps.append((t, float(np.max(np.abs(tau - self.prev_tau)))))
         self.prev_tau = tau.copy()
+        self.limits.update(tick.q, tick.v)
+        self.joint_error = max(self.joint_error, float(np.abs(status.joint_error).max()))
         signals = self.behavior.signals
         if signals:
             self.com_errors.append(signals["com_error"])
@@ -331,6 +352,9 @@ class _YogaMeter:
             touchdown_peak_force_n=self.peak,
             swing_foot_tracking_rms_mm=_rms(swing) * 1e3,
             com_error_rms_mm=_rms(self.com_errors) * 1e3,
+            joint_error_max_rad=self.joint_error,
+            joint_position_margin_min_rad=self.limits.position_margin_min,
+            reference_limits=False,
             duration_s=end,
             wall_time_s=wall,
             series={k: np.array(v) for k, v in self.series.items()} if self.keep_series else {},

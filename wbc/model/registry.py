@@ -76,6 +76,12 @@ class YogaSpec:
         contact_transition: Ramp of a contact's maximum normal force when it leaves or
             arrives [s].
         settle: Time spent in the two-feet and one-foot balancing states [s].
+        swing_tracking_kp: K_p [1/s²] of the swing foot's tracking at the dynamic level too
+            (``FrameTask(tracking_kp=)``, K_d critically damped); 0: the swing foot is a task
+            of the kinematic reference q^d only, which the joints follow. Talos tracks it to
+            0.04 mm RMS with 400 (16.8 mm with 0). On iCub, 0 keeps the arms on q^d (with
+            400 they leave it by up to 4.6 rad on one foot and the stance sole creeps) but
+            the swing foot lags by 5.7 mm RMS (README, YOGA++).
     """
 
     postures: tuple[YogaPosture, ...] = ()
@@ -84,6 +90,7 @@ class YogaSpec:
     com_duration: float = 3.0
     contact_transition: float = 0.5
     settle: float = 1.0
+    swing_tracking_kp: float = 400.0
 
 
 @dataclass(frozen=True)
@@ -189,6 +196,7 @@ _YOGA_KEYS = (
     "com_duration",
     "contact_transition",
     "settle",
+    "swing_tracking_kp",
 )
 _YOGA_POSTURE_KEYS = ("name", "joints_deg", "duration", "hold")
 _CONTACT_KEYS = ("frame", "x", "y", "friction", "torsional_friction", "mesh")
@@ -320,6 +328,7 @@ def _yoga_spec(doc: Table) -> YogaSpec:
         com_duration=table.number("com_duration", 3.0, low=0.0, strict=True),
         contact_transition=table.number("contact_transition", 0.5, low=0.0, strict=True),
         settle=table.number("settle", 1.0, low=0.0),
+        swing_tracking_kp=table.number("swing_tracking_kp", 400.0, low=0.0),
     )
 
 
