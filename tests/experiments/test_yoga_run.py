@@ -13,18 +13,20 @@ from wbc.model import robot_spec
 EXAMPLE = Path(__file__).parents[2] / "examples" / "humanoid_icub_yoga.py"
 
 
+def shortened_spec(**changes):
+    """iCub's [yoga] with two postures and shortened timings (it completes in ≈ 12 s)."""
+    base = robot_spec("icub").yoga
+    postures = tuple(replace(p, duration=0.8, hold=0.2) for p in base.postures[:2])
+    return replace(
+        base, postures=postures, settle=0.3, lift_duration=1.0, com_duration=2.0, **changes
+    )
+
+
 def test_shortened_yoga_on_the_left_foot_meets_the_acceptance_limits():
     """One side, two postures, shortened timings: the sequence completes through the
     measured touchdown, with the issue's limits (no FAILED QP, SOFT on ≤ 0.1 % of the
     ticks, slip < 1 mm, CoM and swing-foot RMS < 5 mm, torque jump at switches < 2 N·m)."""
-    base = robot_spec("icub").yoga
-    spec = replace(
-        base,
-        postures=tuple(replace(p, duration=0.8, hold=0.2) for p in base.postures[:2]),
-        settle=0.3,
-        lift_duration=1.0,
-        com_duration=2.0,
-    )
+    spec = shortened_spec()
     # 20 s covers the whole shortened sequence (it completes at 11.9 s)
     result = run_yoga("icub", side="left", spec=spec, duration=20.0)
     names = [p["name"] for p in result.phases]
@@ -66,15 +68,7 @@ def test_shortened_yoga_with_the_swing_foot_in_the_reference_only():
     above, 1.40 rad, the arms) and the stance does not creep (0.05 mm), but the swing foot
     lags its fast shortened targets (16.5 mm RMS, not asserted: the trade-off of the README's
     YOGA++ section). Bounds: twice the measured values, and the acceptance's slip."""
-    base = robot_spec("icub").yoga
-    spec = replace(
-        base,
-        postures=tuple(replace(p, duration=0.8, hold=0.2) for p in base.postures[:2]),
-        settle=0.3,
-        lift_duration=1.0,
-        com_duration=2.0,
-        swing_tracking_kp=0.0,
-    )
+    spec = shortened_spec(swing_tracking_kp=0.0)
     result = run_yoga("icub", side="left", spec=spec, duration=20.0)
     assert result.completed and not result.fell
     assert set(result.qp_status_counts) == {"OK"}
