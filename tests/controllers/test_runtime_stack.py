@@ -419,3 +419,42 @@ def test_one_foot_stance_with_a_tracked_swing_foot_is_stable(icub: wbc.Robot) ->
         ctrl.compute(t, q0, v0)
     lin = linearize(ctrl, eps=1e-4, t=t)
     assert lin.eigenvalues.real.max() < -1.0, lin.eigenvalues[:3]
+
+
+def test_the_angular_integral_map_is_taken_at_the_present_reference(
+    icub: wbc.Robot, over_left: np.ndarray
+) -> None:
+    """The ``default`` law's angular integral J_G^ω (q_j − q_j^d) uses J_G^ω at the present
+    q^d, for the present stance. Two feet with the CoM over the left sole, the right sole
+    removed and tracked where it stands (K_p 400), then the arms-wide yoga posture: the map
+    equals Pinocchio's feet-fixed centroidal map at q^d (computed afresh), and the held
+    stance linearizes (rigid contacts, central differences, step 1e-4) to max Re λ = −2.14
+    1/s measured. With the map of the two-feet construction posture kept (before this
+    change) it is +1.06 1/s, and in YOGA++ iCub's arms left q^d by up to 4.6 rad. Asked: the
+    map to 1e-9 (the reference has settled: it moves by less than that a tick), and
+    max Re λ < −1."""
+    from wbc.analysis.linearization import linearize
+    from wbc.model import robot_spec
+    from wbc.tasks.feet_fixed import feet_fixed_momentum_map
+
+    ctrl = wbc.momentum_balance(icub, q_desired=over_left, backend="python")
+    v0 = np.zeros(icub.nv)
+    ctrl.compute(0.0, over_left, v0)
+    ctrl.remove_contact("r_sole", transition_time=0.0, t=0.0)
+    data = icub.model.createData()
+    pin.framesForwardKinematics(icub.model, data, over_left)
+    task = FrameTask(icub, "r_sole", tracking_kp=400.0, name="swing")
+    task.set_target(data.oMf[icub.frame_id("r_sole")].copy())
+    ctrl.add_task(task)
+    (arms_wide,) = [p for p in robot_spec("icub").yoga.postures if p.name == "arms_wide"]
+    ctrl.set_posture({j: np.deg2rad(a) for j, a in arms_wide.joints_deg.items()}, 0.2, 0.0)
+    t = 0.0
+    for _ in range(1000):  # q^d converges to the posture's ((1 − α)^1000 ≈ 5e-23)
+        t += DT
+        ctrl.compute(t, over_left, v0)
+    ref = ctrl._posture_reference
+    assert ctrl.contacts == ("l_sole",)
+    expected = feet_fixed_momentum_map(icub, ref.q, ("l_sole",))[3:]
+    np.testing.assert_allclose(ctrl.momentum_task.angular_map, expected, atol=1e-9)
+    lin = linearize(ctrl, eps=1e-4, t=t, equilibrium=ref.q.copy())
+    assert lin.eigenvalues.real.max() < -1.0, lin.eigenvalues[:3]

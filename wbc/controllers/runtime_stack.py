@@ -49,6 +49,7 @@ from ..exceptions import (
     require_positive,
 )
 from ..model.centroidal import CentroidalState, solve_spd
+from ..model.workspace import PinocchioWorkspace
 from ..qp.contact_wrench_qp import ContactWrenchQP
 from ..references.com_trajectories import MinimumJerk
 from ..tasks.feet_fixed import feet_fixed_momentum_map
@@ -169,7 +170,7 @@ class _ContactSet:
         return self
 
 
-class RuntimeStack:
+class RuntimeStack(PinocchioWorkspace):
     """Run-time tasks, posture and contacts of one controller (see the module docstring).
 
     Made by the controller at its first run-time change; the controller's public methods
@@ -201,6 +202,7 @@ class RuntimeStack:
         self._f_min = float(ctrl.wrench_constraints[0].min_normal_force)
         self._unload: dict[str, float] = {}
         self._holds: dict[str, pin.SE3] = {}  # sole placements held during a transition
+        self._map_data = self.robot.model.createData()  # J_G^ω at q^d (_angular_map)
         self._switch_from_kernel()
 
     # -------------------------------------------------------------- set-up
@@ -543,6 +545,23 @@ class RuntimeStack:
         g0 = lam_s @ t0 - jm @ state.h
         return phi - gain @ g, t0 + gain @ (r - g0)
 
+    def _angular_map(self, cs: _ContactSet) -> np.ndarray:
+        """J_G^ω of the angular integral for the stance of ``cs``, at the present q^d.
+
+        The ``default`` law's reference moves (postures, stances, frame tasks), and a map
+        left at the q^d of an earlier stance or posture no longer gives that posture the
+        closed loop linearized at it: iCub on one foot with a tracked swing sole and J_G^ω
+        of the one-foot standing configuration has max Re λ = +0.52 1/s in the arms-wide
+        yoga posture (−2.03 with J_G^ω at the posture), and in YOGA++ the arms left q^d by
+        up to 4.6 rad. The other laws keep the map of the stance's construction.
+        """
+        ref = self.ctrl._posture_reference
+        if ref is None:
+            return cs.angular_map
+        momentum = feet_fixed_momentum_map(self.robot, ref.q, cs.contacts, self._map_data)
+        cs.angular_map = momentum[3:]
+        return cs.angular_map
+
     # ---------------------------------------------------------------- tick
     def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The controller's tick with the run-time stack (see the module docstring)."""
@@ -565,14 +584,15 @@ class RuntimeStack:
                 tr.f_start = max(self._normal_force(tr.name, cs.state), 0.0) + self._f_min
         bounds, blend = self._phase(t)
         without: _ContactSet | None = None
+        ref = ctrl._posture_reference
         if blend is not None:
             without = self._contact_set(tuple(c for c in contacts if c != blend[0]), False)
             without.state.update(q, v)
             s = blend[1]
-            ctrl.momentum_task.angular_map = (1.0 - s) * cs.angular_map + s * without.angular_map
+            angular = (1.0 - s) * self._angular_map(cs) + s * self._angular_map(without)
         else:
-            ctrl.momentum_task.angular_map = cs.angular_map
-        ref = ctrl._posture_reference
+            angular = self._angular_map(cs)
+        ctrl.momentum_task.angular_map = angular
         if ref is not None and self._posture is not None:
             if self._posture[2] == -math.inf:
                 self._posture = (*self._posture[:2], t, self._posture[3])

@@ -21,9 +21,15 @@ BASE_DAMPING = 1e-6
 """Damping λ of the least-squares base velocity J_b⁺ = (J_bᵀ J_b + λ² I)⁻¹ J_bᵀ."""
 
 
-def feet_jacobian(robot: Robot, q: np.ndarray, contacts: Sequence[str]) -> np.ndarray:
-    """Stacked contact Jacobians at q, LOCAL_WORLD_ALIGNED, shape (6 n_c, nv)."""
-    model, data = robot.model, robot.model.createData()
+def feet_jacobian(
+    robot: Robot, q: np.ndarray, contacts: Sequence[str], data: pin.Data | None = None
+) -> np.ndarray:
+    """Stacked contact Jacobians at q, LOCAL_WORLD_ALIGNED, shape (6 n_c, nv).
+
+    ``data``: a workspace of ``robot.model`` to compute in (default: a new one).
+    """
+    model = robot.model
+    data = model.createData() if data is None else data
     pin.computeJointJacobians(model, data, q)
     pin.updateFramePlacements(model, data)
     return np.vstack(
@@ -45,13 +51,19 @@ def closure_matrix(robot: Robot, jac: np.ndarray) -> np.ndarray:
     return jac[:, :6] @ base_velocity_map(robot, jac) + jac[:, 6:]
 
 
-def feet_fixed_momentum_map(robot: Robot, q: np.ndarray, contacts: Sequence[str]) -> np.ndarray:
-    """J_G with the feet fixed: H = J_G q̇_j, linear rows first, shape (6, nj)."""
-    model, data = robot.model, robot.model.createData()
-    ag = pin.computeCentroidalMap(model, data, q)
+def feet_fixed_momentum_map(
+    robot: Robot, q: np.ndarray, contacts: Sequence[str], data: pin.Data | None = None
+) -> np.ndarray:
+    """J_G with the feet fixed: H = J_G q̇_j, linear rows first, shape (6, nj).
+
+    ``data``: a workspace of ``robot.model`` to compute in (default: a new one).
+    """
+    model = robot.model
+    data = model.createData() if data is None else data
+    ag = np.array(pin.computeCentroidalMap(model, data, q))
     if not robot.floating_base:
-        return np.array(ag)
-    bmap = base_velocity_map(robot, feet_jacobian(robot, q, contacts))
+        return ag
+    bmap = base_velocity_map(robot, feet_jacobian(robot, q, contacts, data))
     return ag[:, 6:] + ag[:, :6] @ bmap
 
 
