@@ -78,3 +78,43 @@ def test_cli_posture_option(tmp_path: Path, icub: wbc.Robot) -> None:
     assert main(["stability", "--posture", str(text)]) == 2
     with pytest.raises(JointNotFound):
         held_posture_configuration(icub, ("l_sole",), {"no_such_joint": 0.0})
+
+
+def _yoga_posture_names() -> list[str]:
+    from wbc.model import robot_spec
+
+    yoga = robot_spec("icub").yoga
+    return [p.name for p in yoga.postures] if yoga is not None else []
+
+
+@pytest.mark.parametrize("name", _yoga_posture_names())
+def test_every_yoga_posture_is_stable_with_the_tracked_swing_sole(
+    icub: wbc.Robot, name: str
+) -> None:
+    """Each of iCub's declared yoga postures held on the left foot as YOGA++ holds it: the
+    right sole a ``FrameTask`` tracked at the dynamic level (K_p 400, as ``[yoga]``
+    declares) where q^d has it. Measured max Re λ from −2.15 to −1.70 1/s over the nine
+    (−1.82 to −1.28 with the sole a task of q^d only); asked: < −1 (central differences,
+    step 1e-4: truncation ~1e-8 relative)."""
+    from wbc.model import robot_spec
+    from wbc.tasks import FrameTask
+
+    spec = robot_spec("icub").yoga
+    assert spec is not None
+    (posture,) = [p for p in spec.postures if p.name == name]
+    contacts = icub.contact_set("left-foot")
+    angles = {j: float(np.deg2rad(a)) for j, a in posture.joints_deg.items()}
+    q_held = held_posture_configuration(icub, contacts, angles)
+    ctrl = wbc.momentum_balance(icub, contacts, q_desired=q_held, backend="python")
+    v0 = np.zeros(icub.nv)
+    data = icub.model.createData()
+    pin.framesForwardKinematics(icub.model, data, q_held)
+    t = 0.0
+    ctrl.compute(t, q_held, v0)
+    task = FrameTask(icub, "r_sole", tracking_kp=spec.swing_tracking_kp, name="swing")
+    task.set_target(data.oMf[icub.frame_id("r_sole")].copy())
+    ctrl.add_task(task)
+    for _ in range(200):  # the task's reference filter and q^d at rest
+        t += 1e-3
+        ctrl.compute(t, q_held, v0)
+    assert linearize(ctrl, eps=1e-4, t=t).max_real < -1.0

@@ -64,10 +64,11 @@ def test_example_smoke(capsys):
 
 def test_shortened_yoga_with_the_swing_foot_in_the_reference_only():
     """``swing_tracking_kp = 0``: the swing foot is a task of q^d only. The joints then stay
-    near q^d (max |q − q^d| 0.33 rad measured; with the dynamic-level tracking of the test
-    above, 1.40 rad, the arms) and the stance does not creep (0.05 mm), but the swing foot
-    lags its fast shortened targets (16.5 mm RMS, not asserted: the trade-off of the README's
-    YOGA++ section). Bounds: twice the measured values, and the acceptance's slip."""
+    nearer q^d (max |q − q^d| 0.35 rad measured; with the dynamic-level tracking of the test
+    above, 1.25 rad, the arms at the lift) and the stance does not creep (0.05 mm), but the
+    swing foot lags its fast shortened targets (16.9 mm RMS, not asserted: the trade-off of
+    the README's YOGA++ section). Bounds: about twice the measured values, and the
+    acceptance's slip."""
     spec = shortened_spec(swing_tracking_kp=0.0)
     result = run_yoga("icub", side="left", spec=spec, duration=20.0)
     assert result.completed and not result.fell

@@ -78,10 +78,9 @@ class YogaSpec:
         settle: Time spent in the two-feet and one-foot balancing states [s].
         swing_tracking_kp: K_p [1/s²] of the swing foot's tracking at the dynamic level too
             (``FrameTask(tracking_kp=)``, K_d critically damped); 0: the swing foot is a task
-            of the kinematic reference q^d only, which the joints follow. Talos tracks it to
-            0.04 mm RMS with 400 (16.8 mm with 0). On iCub, 0 keeps the arms on q^d (with
-            400 they leave it by up to 4.6 rad on one foot and the stance sole creeps) but
-            the swing foot lags by 5.7 mm RMS (README, YOGA++).
+            of the kinematic reference q^d only, which the joints follow (iCub's shortened
+            yoga of the tests: swing-foot RMS 0.09 mm with 400, 16.9 mm with 0; the lift
+            moves the arms 1.25 rad off q^d with 400, 0.35 rad with 0).
     """
 
     postures: tuple[YogaPosture, ...] = ()
