@@ -27,6 +27,8 @@ FIELDS = {
     "tick_python_median_us",
     "sim_rigid_step_python_us",
     "sim_frictional_step_python_us",
+    "tick_frame_task_median_us",
+    "tick_frame_task_over_tick",
 }
 
 
@@ -48,6 +50,7 @@ def test_bench_quick_reports_every_field(tmp_path, capsys, robot):
     # the backends in use are reported; with the kernels installed, the C++ floor too
     assert result["backend"] in ("kernel", "python")
     assert result["sim_backend"] in ("kernel", "python")
+    assert result["tick_frame_task_backend"] == "python"  # the compiled tick has no tasks yet
     if result["backend"] == "kernel":
         assert math.isfinite(result["floor_compiled_median_us"])
         assert result["floor_compiled_median_us"] > 0

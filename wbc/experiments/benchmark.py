@@ -60,7 +60,9 @@ def run_benchmark(
 
     Returns:
         A flat dict; the keys of ``wbc bench --json`` (``tick_median_us``,
-        ``floor_median_us``, ``sim_rigid_step_us``, ``sim_frictional_step_us``,
+        ``floor_median_us``, ``tick_frame_task_median_us`` with its backend and
+        ``tick_frame_task_over_tick``: the same states with one frame task added (the
+        head held, in the kinematic reference), ``sim_rigid_step_us``, ``sim_frictional_step_us``,
         ``realtime_factor``, ``linearize_s``, ...), and TSID's side by side: ``tsid`` (its
         version, or ``"skipped: ..."`` with the reason), ``tsid_tick_median_us``,
         ``tsid_wbc_tick_median_us`` (wbc's tick in the same interleaving),
@@ -90,6 +92,7 @@ def run_benchmark(
 
     controller = warm("auto")
     reference = warm("python") if controller.backend == "kernel" else None
+    with_task = _with_frame_task(robot, warm("auto"), states[20][0])
 
     # Floor: computeAllTerms + feet Jacobians and drifts + the warm QP solve, same states.
     model, data = robot.model, robot.model.createData()
@@ -119,12 +122,16 @@ def run_benchmark(
     # enough that the ratios compare work done at the same moment (this VM's speed drifts by
     # up to 2× over minutes).
     ticks, stages, python_ticks, floor_times, floor_compiled = [], [], [], [], []
+    task_ticks = []
     for first in range(0, n, BLOCK):
         block = states[first : first + BLOCK]
         for t, q, v in block:
             controller.compute(t, q, v)
             ticks.append(controller.status.tick_time)
             stages.append(controller.status.stage_times)
+        for t, q, v in block:
+            with_task.compute(t + states[20][0], q, v)  # its time runs on from the warm-up
+            task_ticks.append(with_task.status.tick_time)
         for _, q, v in block:
             begin = time.perf_counter()
             floor(q, v)
@@ -194,6 +201,9 @@ def run_benchmark(
         "floor_compiled_median_us": (
             _stats(floor_compiled)["median_us"] if floor_compiled else float("nan")
         ),
+        "tick_frame_task_median_us": _stats(task_ticks)["median_us"],
+        "tick_frame_task_backend": with_task.backend,
+        "tick_frame_task_over_tick": _stats(task_ticks)["median_us"] / tick["median_us"],
         **{
             f"stage_{name}_{stat}": value
             for k, name in enumerate(STAGES)
@@ -210,6 +220,24 @@ def run_benchmark(
         **versus_tsid,
     }
     return out
+
+
+def _with_frame_task(robot: Any, ctrl: Any, t: float) -> Any:
+    """``ctrl`` with one more task: its highest body frame (on the head) held where q^d has it.
+
+    The issue's case for the stack's cost: two contacts, the CoM and one frame task
+    (:class:`wbc.tasks.FrameTask`, all six axes, in the kinematic reference).
+    """
+    from ..tasks.frame_task import FrameTask
+
+    model, data = robot.model, robot.model.createData()
+    pin.framesForwardKinematics(model, data, ctrl.q_desired)
+    bodies = [i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY]
+    top = max(bodies, key=lambda i: data.oMf[i].translation[2])
+    task = FrameTask(robot, model.frames[top].name, name="bench")
+    task.set_target(data.oMf[top].copy())
+    ctrl.add_task(task)
+    return ctrl
 
 
 def _engines_side_by_side(
@@ -337,6 +365,11 @@ def format_benchmark(result: dict[str, Any]) -> str:
             "  the floor's work in one C++ call / tick over it",
             f"{result['floor_compiled_median_us']:.0f} µs / "
             f"{result['tick_median_us'] / result['floor_compiled_median_us']:.2f}",
+        ),
+        (
+            f"  with a frame task ({result['tick_frame_task_backend']} tick) / over the tick",
+            f"{result['tick_frame_task_median_us']:.0f} µs / "
+            f"{result['tick_frame_task_over_tick']:.2f}",
         ),
         (
             f"simulator step rigid / frictional ({result['sim_backend']})",
