@@ -60,6 +60,8 @@ class MomentumBalanceKernel:
         margin: float,
         zone: float,
         floor: float,
+        rate: float,
+        snap: float,
     ) -> None: ...
     def set_qp(
         self,

@@ -149,6 +149,11 @@ def test_steps_are_capped_and_unreachable_targets_raise(icub):
         {"posture_gain": 0.0},
         {"posture_gain": 1.5},
         {"posture_gain": float("nan")},
+        {"limit_margin": -0.01},
+        {"limit_zone": 0.0},
+        {"limit_rate": 0.0},
+        {"limit_rate": 1.5},
+        {"limit_rate": float("nan")},
     ],
 )
 def test_bad_solver_arguments(icub, kwargs):

@@ -368,6 +368,75 @@ def test_com_consistent_posture_reaches_either_sole_inside_the_limits(robot, sol
         np.testing.assert_allclose(foot.rotation, foot0.rotation, atol=1e-9)
 
 
+def _held_beyond_the_left_sole(robot, reference, extra, ticks):
+    """Move the CoM target by minimum jerk (3 s) to ``extra`` [m] beyond the left sole's
+    centre, hold it; the largest per-tick step of q^d over the last 500 ticks [rad] and q^d."""
+    q_nom = robot.q0
+    model, data = robot.model, robot.model.createData()
+    com0 = pin.centerOfMass(model, data, q_nom).copy()
+    pin.framesForwardKinematics(model, data, q_nom)
+    contact = robot.contact("l_sole")
+    goal = com0.copy()
+    goal[:2] = data.oMf[contact.frame_id].act(contact.center)[:2] + np.array([0.0, extra])
+    worst, q_prev = 0.0, None
+    for k in range(ticks):
+        s = min(k / 3000, 1.0)
+        q = reference.update(k * 1e-3, com0 + (10 * s**3 - 15 * s**4 + 6 * s**5) * (goal - com0))
+        if q_prev is not None and k >= ticks - 500:
+            worst = max(worst, float(np.abs(pin.difference(model, q_prev, q)).max()))
+        q_prev = q.copy()
+    return worst, q, goal
+
+
+def test_filtered_limit_weights_settle_beyond_the_sole_centre(robot):
+    # 2 cm beyond the left sole's centre (12.6 cm from the feet's middle, inside the support
+    # polygon shrunk by 1 cm): with the weights read at each step's q the reference keeps
+    # moving (13 mrad a tick measured: the weighted fixed point repels); with the filter
+    # (LIMIT_RATE) it settles (no step at all once the target is held and met), the CoM and
+    # the feet met and every joint LIMIT_MARGIN inside its limits (0.031 rad measured).
+    from wbc.tasks.posture_reference import LIMIT_MARGIN
+
+    feet0 = placements(robot, robot.q0, TWO)
+    filtered = ComConsistentPosture(robot, robot.q0, TWO, limit_margin=LIMIT_MARGIN)
+    worst, q, goal = _held_beyond_the_left_sole(robot, filtered, 0.02, 6000)
+    assert worst < 1e-9
+    assert joint_margins(robot, q).min() > LIMIT_MARGIN
+    com = pin.centerOfMass(robot.model, robot.model.createData(), q)
+    np.testing.assert_allclose(com[:2], goal[:2], atol=1e-9)
+    for foot, foot0 in zip(placements(robot, q, TWO), feet0, strict=True):
+        np.testing.assert_allclose(foot.translation, foot0.translation, atol=1e-9)
+    unfiltered = ComConsistentPosture(robot, robot.q0, TWO, limit_margin=LIMIT_MARGIN)
+    unfiltered.solver.limit_rate = 1.0
+    assert _held_beyond_the_left_sole(robot, unfiltered, 0.02, 6000)[0] > 1e-3
+
+
+def test_filtered_limit_weights_return_to_the_unweighted_step(robot):
+    # into the band (the CoM over the left sole) and back to the middle: once every joint is
+    # out of the band and the filtered weights are within LIMIT_SCALE_SNAP of 1, the steps
+    # are the unweighted ones again, bit for bit
+    from wbc.model.inverse_kinematics import GaussNewtonIK
+    from wbc.tasks.posture_reference import LIMIT_MARGIN
+
+    q_nom = robot.q0
+    weighted = ComConsistentPosture(robot, q_nom, TWO, limit_margin=LIMIT_MARGIN)
+    _held_beyond_the_left_sole(robot, weighted, 0.0, 4000)
+    assert weighted.solver.scale_state is not None  # the band was entered
+    com0 = pin.centerOfMass(robot.model, robot.model.createData(), q_nom)
+    for k in range(4000, 8000):  # back to the middle: (1 − β)^k reaches the snap
+        weighted.update(k * 1e-3, com0 + np.array([0.0, 1e-9 * (k % 2), 0.0]))
+    assert weighted.solver.scale_state is None
+    q = weighted.q.copy()
+    plain = GaussNewtonIK(
+        robot.model,
+        weighted.solver.tasks,
+        q_nom,
+        robot.elastic_v,
+        damping=weighted.solver.damping,
+        posture_gain=weighted.solver.posture_gain,
+    )
+    np.testing.assert_array_equal(weighted.solver.step(q), plain.step(q))
+
+
 def test_com_consistent_posture_is_unweighted_away_from_the_limits(robot):
     # a 3 cm lateral CoM motion keeps every joint farther than the weighting's band: the
     # weighted reference is the unweighted one bit for bit (no scaling is applied at all)

@@ -57,7 +57,7 @@ from ..exceptions import (
     require_positive,
 )
 from ..model.centroidal import CentroidalState, solve_spd
-from ..model.inverse_kinematics import LIMIT_SCALE_FLOOR
+from ..model.inverse_kinematics import LIMIT_SCALE_FLOOR, LIMIT_SCALE_SNAP
 from ..model.robot import Robot
 from ..model.workspace import PinocchioWorkspace
 from ..qp.contact_wrench_qp import FAILED, OK, ContactWrenchQP, JointRows, WrenchSolution
@@ -419,6 +419,8 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
                 ref.solver.limit_margin,
                 ref.solver.limit_zone,
                 LIMIT_SCALE_FLOOR,
+                ref.solver.limit_rate,
+                LIMIT_SCALE_SNAP,
             )
         self._codes = module.Code  # the compiled tick's result codes (defined in its C++)
         kernel.set_momentum_gains(np.asarray(self.momentum_task.kp, float), np.asarray(ki, float))

@@ -101,9 +101,12 @@ namespace wbc
     VectorXd limit_lower, limit_upper, scale;
     MatrixXd jac_scaled;
     double limit_margin = 0.0, limit_zone = 1.0, limit_floor = 1.0;
+    double limit_rate = 1.0, limit_snap = 0.0;
+    VectorXd scale_state;  // the filtered S (limit_rate < 1), active when scale_active
+    bool scale_active = false;
 
     /// scale = diag(S) at q (1 on the unweighted coordinates); false where S = I.
-    bool column_scales()
+    bool target_scales()
     {
       if (!(limit_margin > 0.0) || limit_q.size() == 0)
         return false;
@@ -120,6 +123,35 @@ namespace wbc
         scale[limit_v[k]] = s;
       }
       return weighted;
+    }
+
+    /// The scales of this step, in ``scale``: S(q), or its filter S += rate (S(q) - S)
+    /// (GaussNewtonIK's limit_rate; reset to I within limit_snap of it); false where I.
+    bool column_scales()
+    {
+      const bool weighted = target_scales();
+      if (!(limit_rate < 1.0))
+        return weighted;
+      if (!scale_active)
+      {
+        if (!weighted)
+          return false;
+        scale_state.setOnes(model->nv);
+        scale_active = true;
+      }
+      if (!weighted)
+      {
+        scale_state.array() += limit_rate * (1.0 - scale_state.array());
+        if ((1.0 - scale_state.array()).abs().maxCoeff() < limit_snap)
+        {
+          scale_active = false;
+          return false;
+        }
+      }
+      else
+        scale_state.array() += limit_rate * (scale.array() - scale_state.array());
+      scale = scale_state;
+      return true;
     }
 
     PostureReference(const Model & m, const VectorXd & q0, const std::vector<int> & ids, int iters)
@@ -375,7 +407,9 @@ namespace wbc
       const VectorXd & upper,
       double margin,
       double zone,
-      double floor)
+      double floor,
+      double rate,
+      double snap)
     {
       const Eigen::Index n = q_index.size();
       if (v_index.size() != n || lower.size() != n || upper.size() != n)
@@ -384,8 +418,10 @@ namespace wbc
         if (q_index[k] < 0 || q_index[k] >= model_.nq || v_index[k] < 0
             || v_index[k] >= model_.nv || !(upper[k] > lower[k]))
           throw std::invalid_argument("set_reference_limits: an index or a range is invalid");
-      if (!(margin >= 0.0) || !(zone > 0.0) || !(floor > 0.0 && floor <= 1.0))
-        throw std::invalid_argument("set_reference_limits: margin >= 0, zone > 0, 0 < floor <= 1");
+      if (!(margin >= 0.0) || !(zone > 0.0) || !(floor > 0.0 && floor <= 1.0)
+          || !(rate > 0.0 && rate <= 1.0) || !(snap >= 0.0))
+        throw std::invalid_argument(
+          "set_reference_limits: margin >= 0, zone > 0, 0 < floor <= 1, 0 < rate <= 1, snap >= 0");
       limit_q_ = q_index;
       limit_v_ = v_index;
       limit_lower_ = lower;
@@ -393,6 +429,8 @@ namespace wbc
       limit_margin_ = margin;
       limit_zone_ = zone;
       limit_floor_ = floor;
+      limit_rate_ = rate;
+      limit_snap_ = snap;
       configure_reference();
     }
 
@@ -741,6 +779,8 @@ namespace wbc
       reference_->limit_margin = limit_margin_;
       reference_->limit_zone = limit_zone_;
       reference_->limit_floor = limit_floor_;
+      reference_->limit_rate = limit_rate_;
+      reference_->limit_snap = limit_snap_;
     }
 
     /// x <- N_Lambda x = x - Lambda^+ (Lambda x).
@@ -875,6 +915,7 @@ namespace wbc
     Eigen::VectorXi limit_q_, limit_v_;
     VectorXd limit_lower_, limit_upper_;
     double limit_margin_ = 0.0, limit_zone_ = 1.0, limit_floor_ = 1.0;
+    double limit_rate_ = 1.0, limit_snap_ = 0.0;
     bool limits_ = false, qp_initialized_ = false;
     double regularization_ = 0.0, eps_abs_ = 0.0, eps_infeasible_ = 0.0, tolerance_ = 0.0;
     std::unique_ptr<proxsuite::proxqp::dense::QP<double>> qp_;

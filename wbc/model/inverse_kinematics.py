@@ -43,6 +43,16 @@ which goes toward the reference posture. Where every s_j = 1 the step is the unw
 bit for bit (no scaling is applied). Only joints of one configuration coordinate with finite
 limits are weighted.
 
+With ``limit_rate`` β < 1 the step uses S filtered over the steps, S_k = S_{k−1} +
+β (S(q_k) − S_{k−1}) (from I), instead of S(q_k). Why: S(q) is steep in the band, and with S
+read at each step's q the fixed point (p_j = s_j² (Jᵀ μ)_j: a joint's distance to its nominal
+angle is its weight times its share of the tasks' multiplier) can repel; iCub's CoM 1–2 cm
+beyond a sole's centre on two feet then makes q^d move 7–13 mrad a step without settling,
+although postures that meet it 0.02 rad inside every limit exist. With S nearly constant
+over a step the iteration is the weighted one, a contraction, and S follows q slowly; it
+settles there (β = 0.01). Once every joint is out of the band again and the filtered S is
+within :data:`LIMIT_SCALE_SNAP` of I, the step is the unweighted one again, bit for bit.
+
 The kinematics are refreshed once per linearization (``pin.jacobianCenterOfMass``, which
 also runs the forward kinematics and the joint Jacobians, then ``pin.updateFramePlacements``);
 tasks read ``data`` and never call the kinematics themselves.
@@ -66,6 +76,11 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 LIMIT_SCALE_FLOOR = 1e-3
 """The smallest column scale s_j of a joint at (or past) its limit margin: its share of the
 tasks' correction is s_j² = 10⁻⁶ of an unweighted joint's (module docstring)."""
+
+
+LIMIT_SCALE_SNAP = 1e-12
+"""With ``limit_rate`` < 1: the filtered column scales are reset to exactly 1 (no scaling)
+once they are this close to 1 and no joint is in the band (module docstring)."""
 
 
 def limit_scales(
@@ -222,11 +237,13 @@ class GaussNewtonIK(PinocchioWorkspace):
             their URDF limits [rad or m] (module docstring); 0: no weighting.
         limit_zone: Width of the band beyond the margin where the weighting fades out
             [rad or m] (used with ``limit_margin`` > 0).
+        limit_rate: β ∈ (0, 1] of the filter of the column scales over the steps (module
+            docstring); 1: the scales at each step's q.
 
     Raises:
         InvalidParameter: No task, a negative damping, a non-positive max_step, a
-            posture_gain outside (0, 1], a negative limit_margin or a non-positive
-            limit_zone.
+            posture_gain outside (0, 1], a negative limit_margin, a non-positive
+            limit_zone or a limit_rate outside (0, 1].
     """
 
     def __init__(
@@ -241,6 +258,7 @@ class GaussNewtonIK(PinocchioWorkspace):
         posture_gain: float = 1.0,
         limit_margin: float = 0.0,
         limit_zone: float = 0.05,
+        limit_rate: float = 1.0,
     ) -> None:
         if not tasks:
             raise InvalidParameter("tasks", tasks, "needs at least one task")
@@ -254,6 +272,8 @@ class GaussNewtonIK(PinocchioWorkspace):
             raise InvalidParameter("limit_margin", limit_margin, "must be finite and >= 0")
         if not (math.isfinite(limit_zone) and limit_zone > 0.0):
             raise InvalidParameter("limit_zone", limit_zone, "must be finite and > 0")
+        if not (0.0 < limit_rate <= 1.0):
+            raise InvalidParameter("limit_rate", limit_rate, "must be in (0, 1]")
         self.model = model
         self.data = model.createData()
         self.tasks = list(tasks)
@@ -272,6 +292,8 @@ class GaussNewtonIK(PinocchioWorkspace):
         self._dq = np.zeros(model.nv)
         self.limit_margin = float(limit_margin)
         self.limit_zone = float(limit_zone)
+        self.limit_rate = float(limit_rate)
+        self.scale_state: np.ndarray | None = None  # the filtered S (limit_rate < 1)
         # the weighted joints: one configuration coordinate, finite limits, free
         position = {int(i): k for k, i in enumerate(self.free)}
         q_idx, v_idx, low, high = [], [], [], []
@@ -341,7 +363,7 @@ class GaussNewtonIK(PinocchioWorkspace):
             pull = pull[self.free]
         if self.posture_gain != 1.0:
             pull *= self.posture_gain
-        scale = self.column_scales(q)
+        scale = self._step_scales(q)
         step = pull if scale is None else pull / scale
         projector: np.ndarray | None = None  # P_{i-1}; None: the identity
         # The SVD path works on a fresh (m, n_free) copy, as the standing solver always has:
@@ -388,6 +410,25 @@ class GaussNewtonIK(PinocchioWorkspace):
         scale = np.ones(len(self.free))
         scale[v_idx] = s
         return scale
+
+    def _step_scales(self, q: np.ndarray) -> np.ndarray | None:
+        """The scales this step uses: S(q), or its filter with ``limit_rate`` < 1."""
+        target = self.column_scales(q)
+        if self.limit_rate >= 1.0:
+            return target
+        state = self.scale_state
+        if state is None:
+            if target is None:
+                return None
+            state = self.scale_state = np.ones(len(self.free))
+        if target is None:
+            state += self.limit_rate * (1.0 - state)
+            if float(np.abs(1.0 - state).max()) < LIMIT_SCALE_SNAP:
+                self.scale_state = None
+                return None
+        else:
+            state += self.limit_rate * (target - state)
+        return state
 
     def step(self, q: np.ndarray) -> np.ndarray:
         """Linearize at q and return the tangent step dq, shape (nv,) (the buffer is reused).

@@ -59,6 +59,13 @@ settle 1–2 cm farther out (q^d moving 7–13 mrad a tick), although postures m
 CoMs 0.02 rad inside every limit exist: at a fixed point of the weighted step a joint's
 distance to its nominal angle is its weight times its share of the tasks' multiplier, and
 the weight's slope in the band makes that fixed point repel (README)."""
+LIMIT_RATE = 0.01
+"""β of the filter of the limit weighting's column scales over the reference's steps
+(:class:`wbc.model.inverse_kinematics.GaussNewtonIK`'s ``limit_rate``): S follows the joints
+with a time constant of 100 ticks, so that the weighted step is a contraction with the
+weights it has (read at each tick's q, the weighted fixed point can repel: q^d then moves
+7–13 mrad a tick with the CoM 1–2 cm beyond a sole's centre on two feet, and settles with
+the filter, every joint ≥ 0.03 rad inside its limits)."""
 LIMIT_ZONE = 0.04
 """Width of the band beyond :data:`LIMIT_MARGIN` over which the weighting fades out [rad]:
 joints farther than 0.06 rad from both limits are not weighted. iCub's standing posture
@@ -132,6 +139,7 @@ class ComConsistentPosture(PinocchioWorkspace):
             posture_gain=posture_gain,
             limit_margin=limit_margin,
             limit_zone=LIMIT_ZONE,
+            limit_rate=LIMIT_RATE,
         )
         self._t: float | None = None
         self._target: np.ndarray | None = None
@@ -157,7 +165,8 @@ class ComConsistentPosture(PinocchioWorkspace):
         self.feet = [placement.copy() for _, placement in feet]
         self.tasks = list(tasks)
         rows: list[KinematicTask] = [FramePlacementTask(fid, p) for fid, p in feet]
-        self.solver = GaussNewtonIK(
+        old = self.solver
+        self.solver = solver = GaussNewtonIK(
             self.model,
             [*rows, self._com_task, *self.tasks],
             self.solver.q_posture,
@@ -166,7 +175,10 @@ class ComConsistentPosture(PinocchioWorkspace):
             posture_gain=self.solver.posture_gain,
             limit_margin=self.solver.limit_margin,
             limit_zone=self.solver.limit_zone,
+            limit_rate=self.solver.limit_rate,
         )
+        # the filtered limit weights carry over (the same coordinates are free)
+        solver.scale_state = None if old.scale_state is None else old.scale_state.copy()
         self._residual = np.inf
 
     def set_nominal(self, q_nominal: np.ndarray) -> None:
