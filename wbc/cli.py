@@ -353,6 +353,7 @@ def _cmd_yoga(args: argparse.Namespace) -> int:
         postures=args.postures,
         contact_transition=args.contact_transition,
         reference_limits=args.reference_limits == "on",
+        joint_limits=args.joint_limits == "on",
         keep_series=bool(args.plot or args.record),
         viewer=viewer,
     )
@@ -612,6 +613,12 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("on", "off"),
         default="off",
         help="keep the postural reference off the URDF joint limits",
+    )
+    yoga.add_argument(
+        "--joint-limits",
+        choices=("on", "off"),
+        default="off",
+        help="joint position and velocity limit rows in the QP (Python tick)",
     )
     yoga.add_argument("--seed", type=int, default=None, help="perturb the initial state")
     yoga.add_argument("--json", default=None, help="write the summary as JSON")

@@ -29,6 +29,8 @@ key                                 meaning
                                     the simulators do not stop)
 ``reference_limits``                whether the postural reference was kept off the limits
                                     (``momentum_balance(reference_limits=...)``)
+``joint_limits``                    whether the QP had the joint-limit rows
+                                    (``momentum_balance(joint_limits=...)``)
 ``duration_s``                      simulated time [s]
 ==================================  ===========================================================
 """
@@ -83,6 +85,7 @@ class YogaResult:
     joint_error_max_rad: float
     joint_position_margin_min_rad: float
     reference_limits: bool
+    joint_limits: bool
     duration_s: float
     wall_time_s: float
     series: dict[str, Any] = field(default_factory=dict, repr=False)
@@ -116,6 +119,7 @@ def run_yoga(
     spec: YogaSpec | None = None,
     contact_transition: float | None = None,
     reference_limits: bool = False,
+    joint_limits: bool = False,
     dt: float = 1e-3,
     keep_series: bool = False,
     viewer: Any = None,
@@ -137,6 +141,9 @@ def run_yoga(
         reference_limits: Keep the postural reference q^d off the URDF joint limits
             (``momentum_balance(reference_limits=...)``); False: the unweighted reference,
             which puts iCub's hip roll past its limit with the CoM over a sole.
+        joint_limits: The QP's joint position and velocity limit rows
+            (``momentum_balance(joint_limits=...)``): with ``reference_limits`` every joint
+            of iCub stays inside its range through the sequence (README, YOGA++).
         dt: Control period [s].
         keep_series: Keep the time series in ``result.series`` (for plots and replays).
         viewer: Optional viewer with ``display(q, t, com_ref=..., contact_forces=...)``.
@@ -169,7 +176,11 @@ def run_yoga(
         spec = replace(spec, contact_transition=ramp)
     contacts = robot.contact_set("two-feet")
     controller = momentum_balance(
-        robot, contacts, law="default", reference_limits=reference_limits
+        robot,
+        contacts,
+        law="default",
+        reference_limits=reference_limits,
+        joint_limits=joint_limits,
     )
     simulator = Simulator(
         robot,
@@ -214,6 +225,7 @@ def run_yoga(
     result = meter.result(robot.name, sim, side, end, diverged_at, wall)
     result.contact_transition_s = behavior.spec.contact_transition
     result.reference_limits = reference_limits
+    result.joint_limits = joint_limits
     return result
 
 
@@ -355,6 +367,7 @@ class _YogaMeter:
             joint_error_max_rad=self.joint_error,
             joint_position_margin_min_rad=self.limits.position_margin_min,
             reference_limits=False,
+            joint_limits=False,
             duration_s=end,
             wall_time_s=wall,
             series={k: np.array(v) for k, v in self.series.items()} if self.keep_series else {},
