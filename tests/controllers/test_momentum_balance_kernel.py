@@ -209,3 +209,42 @@ def test_a_pickled_controller_rebuilds_its_kernel(icub):
             np.testing.assert_allclose(clone.compute(t, q, v), fresh.compute(t, q, v), atol=1e-12)
     # the original is untouched by its copies
     assert ctrl.backend == "kernel" and ctrl.status.qp_status == "OK"
+
+
+def test_the_switch_to_the_python_tick_keeps_the_filtered_limit_weights(icub):
+    # the 6 cm sinusoid with reference_limits: both ticks' references in the joint-limit
+    # band, then a frame task is added (the compiled tick has a fixed stack: the Python tick
+    # takes over, continuing from its reference, filtered limit weights included). The
+    # references stay equal to those of a controller on the Python tick from the start
+    # (the tolerances of the test above); with the weights restarted from I at the switch
+    # they do not (0.04 apart within 0.1 s, measured).
+    import pinocchio as pin
+
+    from wbc.tasks import FrameTask
+
+    reference = Sinusoid(amplitude=0.06, frequency=0.5, axis="y", ramp_periods=0.25)
+    make = lambda backend: momentum_balance(  # noqa: E731
+        icub, TWO, "default", com_reference=reference, backend=backend, reference_limits=True
+    )
+    fast, plain = make("kernel"), make("python")
+    q, v = plain.q_desired, np.zeros(icub.nv)
+    for i in range(500):
+        fast.compute(i * 1e-3, q, v)
+        plain.compute(i * 1e-3, q, v)
+    assert fast._kernel.reference_scales() is not None  # in the band
+    np.testing.assert_allclose(
+        fast._kernel.reference_scales(), plain._posture_reference.solver.scale_state, atol=1e-12
+    )
+    data = icub.model.createData()
+    pin.framesForwardKinematics(icub.model, data, plain._posture_reference.q)
+    for ctrl in (fast, plain):
+        task = FrameTask(icub, "r_hand", mask="xyz", name="hand")
+        task.set_target(data.oMf[icub.frame_id("r_hand")].copy())
+        ctrl.add_task(task)
+    assert fast.backend == "python"
+    for i in range(500, 600):
+        fast.compute(i * 1e-3, q, v)
+        plain.compute(i * 1e-3, q, v)
+    states = fast.posture_reference_state(), plain.posture_reference_state()
+    for x, y, tol in zip(*states, (1e-11, 1e-8, 1e-5), strict=True):
+        np.testing.assert_allclose(x, y, atol=tol)

@@ -328,7 +328,7 @@ def test_com_consistent_posture_keeps_off_the_joint_limits(robot, dy):
     if abs(dy) == 0.05:
         assert joint_margins(robot, q_plain).min() < -0.015  # the unweighted one passes a limit
     # the smoothstep weight leaves a joint in the band a small share: it settles inside the
-    # margin's band, not on its edge (measured ≥ 0.038 rad at 5 and 8 cm)
+    # margin's band, not on its edge (measured 0.038 and 0.034 rad at 5 and 8 cm)
     assert joint_margins(robot, q).min() > LIMIT_MARGIN
     np.testing.assert_allclose(pin.centerOfMass(robot.model, data, q), target, atol=1e-9)
     for foot, foot0 in zip(placements(robot, q, TWO), feet0, strict=True):

@@ -745,6 +745,15 @@ namespace wbc
       return bp::make_tuple(reference_->q, reference_->velocity, reference_->acceleration);
     }
 
+    /// The reference's filtered limit weights (GaussNewtonIK.scale_state, nv), or None
+    /// where the step is unweighted.
+    bp::object reference_scales() const
+    {
+      if (!reference_ || !reference_->scale_active)
+        return bp::object();
+      return bp::object(reference_->scale_state);
+    }
+
     /// X (6 x 6 nc): hdot = X f + (m g, 0) at the last tick.
     MatrixXd wrench_map() const
     {
@@ -957,6 +966,7 @@ void wbc_expose_momentum_balance()
     .def("problem", &MomentumBalanceKernel::problem)
     .def("torque_map", &MomentumBalanceKernel::torque_map)
     .def("posture_reference", &MomentumBalanceKernel::posture_reference)
+    .def("reference_scales", &MomentumBalanceKernel::reference_scales)
     .def("wrench_map", &MomentumBalanceKernel::wrench_map)
     .def("status_name", &MomentumBalanceKernel::status_name);
 }

@@ -223,6 +223,8 @@ class RuntimeStack(PinocchioWorkspace):
                 ref._t = ctrl._t_last
                 ref._calls = max(ref._calls, 1)
                 ref._target = None
+                scales = kernel.reference_scales()  # the filtered limit weights go on too
+                ref.solver.scale_state = None if scales is None else np.array(scales, float)
         ctrl._kernel = None
         ctrl.backend = "python"
 
@@ -550,10 +552,11 @@ class RuntimeStack(PinocchioWorkspace):
 
         The ``default`` law's reference moves (postures, stances, frame tasks), and a map
         left at the q^d of an earlier stance or posture no longer gives that posture the
-        closed loop linearized at it: iCub on one foot with a tracked swing sole and J_G^ω
-        of the one-foot standing configuration has max Re λ = +0.52 1/s in the arms-wide
-        yoga posture (−2.03 with J_G^ω at the posture), and in YOGA++ the arms left q^d by
-        up to 4.6 rad. The other laws keep the map of the stance's construction.
+        closed loop linearized at it: iCub on the left foot with a tracked swing sole in the
+        arms-wide yoga posture has max Re λ = +1.06 1/s with J_G^ω of the two-feet
+        construction posture, +0.52 with that of the one-foot standing configuration, and
+        −2.14 with J_G^ω at the posture; in YOGA++ the arms left q^d by up to 4.6 rad. The
+        other laws keep the map of the stance's construction.
         """
         ref = self.ctrl._posture_reference
         if ref is None:

@@ -62,7 +62,8 @@ def run_benchmark(
         A flat dict; the keys of ``wbc bench --json`` (``tick_median_us``,
         ``floor_median_us``, ``tick_frame_task_median_us`` with its backend and
         ``tick_frame_task_over_tick``: the same states with one frame task added (the
-        head held, in the kinematic reference), ``sim_rigid_step_us``, ``sim_frictional_step_us``,
+        head held, in the kinematic reference), ``sim_rigid_step_us``,
+        ``sim_frictional_step_us``,
         ``realtime_factor``, ``linearize_s``, ...), and TSID's side by side: ``tsid`` (its
         version, or ``"skipped: ..."`` with the reason), ``tsid_tick_median_us``,
         ``tsid_wbc_tick_median_us`` (wbc's tick in the same interleaving),
@@ -92,7 +93,7 @@ def run_benchmark(
 
     controller = warm("auto")
     reference = warm("python") if controller.backend == "kernel" else None
-    with_task = _with_frame_task(robot, warm("auto"), states[20][0])
+    with_task = _with_frame_task(robot, warm("auto"))
 
     # Floor: computeAllTerms + feet Jacobians and drifts + the warm QP solve, same states.
     model, data = robot.model, robot.model.createData()
@@ -130,7 +131,7 @@ def run_benchmark(
             ticks.append(controller.status.tick_time)
             stages.append(controller.status.stage_times)
         for t, q, v in block:
-            with_task.compute(t + states[20][0], q, v)  # its time runs on from the warm-up
+            with_task.compute(t, q, v)
             task_ticks.append(with_task.status.tick_time)
         for _, q, v in block:
             begin = time.perf_counter()
@@ -222,7 +223,7 @@ def run_benchmark(
     return out
 
 
-def _with_frame_task(robot: Any, ctrl: Any, t: float) -> Any:
+def _with_frame_task(robot: Any, ctrl: Any) -> Any:
     """``ctrl`` with one more task: its highest body frame (on the head) held where q^d has it.
 
     The issue's case for the stack's cost: two contacts, the CoM and one frame task

@@ -48,17 +48,14 @@ Why: the nearest posture to the nominal one that puts iCub's CoM 5 cm to the sid
 two feet's middle has ``r_hip_roll`` at 0.315 rad, past its 0.297 limit (the CoM 3 cm off
 and a 2 cm model error, issue #16), and the robot follows the reference there. With the
 weighting the other joints (the other hip, the ankles, the torso) take that share, and the
-smoothstep leaves the joint settling inside the band (5 and 8 cm: ≥ 0.038 rad from every
+smoothstep leaves the joint settling inside the band (5 and 8 cm: ≥ 0.038 and 0.034 rad from every
 limit). 0.02 rad plus the band: the joints track q^d to a few hundredths of a radian under
 the issue's hardware errors (the 20 mm ±y runs then stay 0.039 rad inside).
 
 Off by default. The unweighted reference puts the CoM over either sole's centre with
 ``l_hip_roll`` or ``r_hip_roll`` 0.20–0.23 rad *past* its limit, which the simulator does
-not stop; the weighted one gets there with every joint ≥ 0.0325 rad inside. It does not
-settle 1–2 cm farther out (q^d moving 7–13 mrad a tick), although postures meeting those
-CoMs 0.02 rad inside every limit exist: at a fixed point of the weighted step a joint's
-distance to its nominal angle is its weight times its share of the tasks' multiplier, and
-the weight's slope in the band makes that fixed point repel (README)."""
+not stop; the weighted one gets there with every joint ≥ 0.0325 rad inside, and 1–2 cm
+farther out with ≥ 0.031 rad (with the weights filtered, :data:`LIMIT_RATE`)."""
 LIMIT_RATE = 0.01
 """β of the filter of the limit weighting's column scales over the reference's steps
 (:class:`wbc.model.inverse_kinematics.GaussNewtonIK`'s ``limit_rate``): S follows the joints
