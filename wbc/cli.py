@@ -406,6 +406,11 @@ def _cmd_yoga(args: argparse.Namespace) -> int:
     return 0 if result.completed else 1
 
 
+def _on_off(parser: argparse.ArgumentParser, flag: str, help: str) -> None:
+    """An ``on|off`` option, off by default."""
+    parser.add_argument(flag, choices=("on", "off"), default="off", help=help)
+
+
 def _read_posture(path: str) -> dict[str, float]:
     """A held posture file: a TOML table joint name = angle [deg]; returns [rad]."""
     from .validation import read_toml
@@ -551,35 +556,25 @@ def build_parser() -> argparse.ArgumentParser:
     for name, unit in SAFETY_OPTIONS.items():
         kind = int if name in _INTEGER_OPTIONS else float
         safety.add_argument(f"--{name.replace('_', '-')}", type=kind, default=None, help=unit)
-    bal.add_argument(
-        "--observer",
-        choices=("on", "off"),
-        default="off",
-        help="correct the controller by the feet's F/T wrenches (ComOffsetObserver)",
+    _on_off(
+        bal, "--observer", "correct the controller by the feet's F/T wrenches (ComOffsetObserver)"
     )
-    bal.add_argument(
+    _on_off(
+        bal,
         "--disturbance-observer",
-        choices=("on", "off"),
-        default="off",
-        help="estimate and cancel the joint-torque errors (DisturbanceObserver)",
+        "estimate and cancel the joint-torque errors (DisturbanceObserver)",
     )
-    bal.add_argument(
-        "--reference-limits",
-        choices=("on", "off"),
-        default="off",
-        help="keep the postural reference off the URDF joint limits",
-    )
+    _on_off(bal, "--reference-limits", "keep the postural reference off the URDF joint limits")
     bal.add_argument(
         "--posture-stiffness-floor",
         type=float,
         default=0.0,
         help="every joint's postural stiffness at least this [N·m/rad] (0: the preset's)",
     )
-    bal.add_argument(
+    _on_off(
+        bal,
         "--joint-limits",
-        choices=("on", "off"),
-        default="off",
-        help="keep the URDF joint position and velocity limits in discrete time (Python tick)",
+        "keep the URDF joint position and velocity limits in discrete time (Python tick)",
     )
     bal.add_argument(
         "--joint-acceleration-limit",
@@ -608,17 +603,9 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="contact force ramp [s] (default: the robot's [yoga]; 0: the abrupt switch)",
     )
-    yoga.add_argument(
-        "--reference-limits",
-        choices=("on", "off"),
-        default="off",
-        help="keep the postural reference off the URDF joint limits",
-    )
-    yoga.add_argument(
-        "--joint-limits",
-        choices=("on", "off"),
-        default="off",
-        help="joint position and velocity limit rows in the QP (Python tick)",
+    _on_off(yoga, "--reference-limits", "keep the postural reference off the URDF joint limits")
+    _on_off(
+        yoga, "--joint-limits", "joint position and velocity limit rows in the QP (Python tick)"
     )
     yoga.add_argument("--seed", type=int, default=None, help="perturb the initial state")
     yoga.add_argument("--json", default=None, help="write the summary as JSON")

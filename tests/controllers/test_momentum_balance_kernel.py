@@ -107,15 +107,22 @@ def test_compiled_tick_matches_the_python_tick(icub, contacts, law, contact_mode
             np.testing.assert_allclose(x, y, atol=1e-7)
 
 
+def _into_the_limit_band(icub):
+    """(compiled, Python) controllers with reference_limits on a 6 cm lateral sinusoid."""
+    reference = Sinusoid(amplitude=0.06, frequency=0.5, axis="y", ramp_periods=0.25)
+    return tuple(
+        momentum_balance(
+            icub, TWO, "default", com_reference=reference, backend=b, reference_limits=True
+        )
+        for b in ("kernel", "python")
+    )
+
+
 def test_both_ticks_weight_the_reference_away_from_the_joint_limits(icub):
     # a 6 cm lateral CoM sinusoid: the default law's reference enters the joint-limit band
     # (GaussNewtonIK's limit_margin); both ticks' references stay equal tick by tick. The
     # state is held at the nominal posture: the reference is open-loop in t.
-    reference = Sinusoid(amplitude=0.06, frequency=0.5, axis="y", ramp_periods=0.25)
-    make = lambda backend: momentum_balance(  # noqa: E731
-        icub, TWO, "default", com_reference=reference, backend=backend, reference_limits=True
-    )
-    fast, plain = make("kernel"), make("python")
+    fast, plain = _into_the_limit_band(icub)
     q, v = plain.q_desired, np.zeros(icub.nv)
     weighted = 0
     for i in range(700):
@@ -222,11 +229,7 @@ def test_the_switch_to_the_python_tick_keeps_the_filtered_limit_weights(icub):
 
     from wbc.tasks import FrameTask
 
-    reference = Sinusoid(amplitude=0.06, frequency=0.5, axis="y", ramp_periods=0.25)
-    make = lambda backend: momentum_balance(  # noqa: E731
-        icub, TWO, "default", com_reference=reference, backend=backend, reference_limits=True
-    )
-    fast, plain = make("kernel"), make("python")
+    fast, plain = _into_the_limit_band(icub)
     q, v = plain.q_desired, np.zeros(icub.nv)
     for i in range(500):
         fast.compute(i * 1e-3, q, v)
