@@ -8,6 +8,7 @@ server and receive the scene before the capture.
 import os
 import shutil
 import subprocess
+import time
 
 import numpy as np
 import pytest
@@ -59,9 +60,13 @@ def test_live_page_shows_the_robot_upright(name, tmp_path):
     robot = wbc.load_robot(name)
     # The meshes reach the page over the websocket in real time, not in Chromium's virtual
     # time: on a loaded machine the first capture can come before them (G1's 30 STL meshes
-    # arrived only in part within 30 s once, with 8 test processes on 2 cores). Up to three
-    # tries, each with a longer budget.
-    for budget in (10000, 30000, 60000):
+    # arrived only in part within 30 s once, with 8 test processes on 2 cores; and in all
+    # three tries of 10, 30 and 60 s once, the suite alone on 2 workers: 13.8 s of real time
+    # for the three, a virtual budget buying little real time). Up to five tries, each with a
+    # longer budget, a real second apart (a capture takes 2.4-4.3 s on an idle machine).
+    for attempt, budget in enumerate((10000, 30000, 60000, 120000, 240000)):
+        if attempt:
+            time.sleep(1.0)
         image = _capture(browser, robot, tmp_path, budget)
         assert image.std() > 0.01  # the page rendered (background gradient)
         # The robot is grey on meshcat's blue background; the grid lines are grey too but thin
