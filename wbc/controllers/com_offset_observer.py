@@ -84,6 +84,7 @@ import pinocchio as pin
 from ..exceptions import ConfigError, InvalidParameter
 from ..model.robot import Robot
 from ..references.com_trajectories import ComReference, Constant
+from .wrapper import ControllerWrapper
 
 DEFAULT_BANDWIDTH = 10.0
 """ω_o of each of the observer's two lags [rad/s] (module docstring: why 10)."""
@@ -120,7 +121,7 @@ class ShiftedReference(ComReference):
         return x + self.shift, dx, ddx
 
 
-class ComOffsetObserver:
+class ComOffsetObserver(ControllerWrapper):
     """A balancing controller corrected by the feet's measured wrenches (module docstring).
 
     Args:
@@ -316,11 +317,6 @@ class ComOffsetObserver:
     def status(self) -> Any:
         """The controller's status of the last tick, its ``com_error`` against x_d itself."""
         return self._status if self._status is not None else self.controller.status
-
-    @property
-    def backend(self) -> str:
-        """The wrapped controller's backend."""
-        return str(getattr(self.controller, "backend", "python"))
 
     def __repr__(self) -> str:
         return (

@@ -66,6 +66,7 @@ import pinocchio as pin
 from ..exceptions import ConfigError, InvalidParameter
 from ..model.robot import Robot
 from ..model.workspace import PinocchioWorkspace
+from .wrapper import ControllerWrapper
 
 DEFAULT_BANDWIDTH = 60.0
 """K_o [rad/s]: the residual learns a step of torque error to 63 % in 17 ms. Measured on iCub
@@ -84,7 +85,7 @@ than into each foot's own torque (a centre of pressure shifted toward the sole's
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-class DisturbanceObserver(PinocchioWorkspace):
+class DisturbanceObserver(ControllerWrapper, PinocchioWorkspace):
     """A balancing controller whose model's missing generalized force is estimated and cancelled.
 
     Wrap it outside everything else that changes the torques (it must see the torques sent;
@@ -143,16 +144,6 @@ class DisturbanceObserver(PinocchioWorkspace):
         self._known: np.ndarray | None = None  # Sᵀ τ + k of the last tick
         self._wrench_scale = np.tile([1.0, 1.0, 1.0] + [FOOT_TORQUE_LENGTH] * 3, len(self._frames))
         self._last_t: float | None = None
-
-    @property
-    def status(self) -> Any:
-        """The wrapped controller's status of the last tick."""
-        return self.controller.status
-
-    @property
-    def backend(self) -> str:
-        """The wrapped controller's backend."""
-        return str(getattr(self.controller, "backend", "python"))
 
     def correction(self, residual: np.ndarray, feet_jacobian: np.ndarray) -> np.ndarray:
         """The torques' correction δτ for an estimate r, shape (na,) [N·m].

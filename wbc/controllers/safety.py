@@ -48,6 +48,7 @@ import numpy as np
 
 from ..exceptions import InvalidParameter, require_integer, require_positive
 from ..model.robot import Robot
+from .wrapper import ControllerWrapper
 
 SPIKE_FACTOR = 2.0
 """Default spike threshold s_j = SPIKE_FACTOR × q̇_max,j × dt [-]: at its velocity limit a
@@ -155,7 +156,7 @@ class SafetyStatus:
     ticks: int
 
 
-class SafeController:
+class SafeController(ControllerWrapper):
     """A controller behind a :class:`SafetyLayer` (module docstring: the order of the steps).
 
     Args:
@@ -225,11 +226,6 @@ class SafeController:
     def status(self) -> SafetyStatus | None:
         """The :class:`SafetyStatus` of the last tick (None before the first)."""
         return self._status
-
-    @property
-    def backend(self) -> str:
-        """The wrapped controller's backend."""
-        return str(getattr(self.controller, "backend", "python"))
 
     def _latch(self, reason: str, t: float) -> None:
         if self._stop is None:

@@ -31,12 +31,13 @@ import pinocchio as pin
 
 from ..exceptions import ConfigError, InvalidParameter, require_number
 from ..model.robot import Robot
+from .wrapper import ControllerWrapper
 
 SUFFIX = "_elastic"
 """Name suffix of the passive joint of a :class:`wbc.elastic.SeriesElastic` joint."""
 
 
-class SeriesElasticController:
+class SeriesElasticController(ControllerWrapper):
     """The rigid robot's controller, mapped onto a robot with series-elastic joints.
 
     Args:
@@ -121,16 +122,6 @@ class SeriesElasticController:
         q_d[self._iq] = controller.q_desired
         #: Desired configuration of ``robot`` (springs at rest), shape (robot.nq,).
         self.q_desired = q_d
-
-    @property
-    def status(self) -> Any:
-        """The rigid controller's status of the last tick."""
-        return self.controller.status
-
-    @property
-    def backend(self) -> str:
-        """The rigid controller's backend."""
-        return str(getattr(self.controller, "backend", "python"))
 
     def rigid_state(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The rigid robot's (q, ν) of the link side, shapes (rigid nq,), (rigid nv,)."""
