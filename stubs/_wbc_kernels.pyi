@@ -95,6 +95,42 @@ class MomentumBalanceKernel:
     def reference_scales(self) -> np.ndarray | None: ...
     def wrench_map(self) -> np.ndarray: ...
     def status_name(self) -> str: ...
+    def set_quaternion_tolerance(self, tolerance: float) -> None: ...
+    def set_stack(
+        self,
+        feet: list[pin.SE3],
+        tasks: list[tuple[int, np.ndarray, float, int, float, float]],
+        rcond: float,
+        base_damping: float,
+    ) -> None: ...
+    def set_task_target(self, k: int, target: pin.SE3, v: np.ndarray, a: np.ndarray) -> None: ...
+    def set_task_state(
+        self,
+        k: int,
+        reference: pin.SE3,
+        ref_v: np.ndarray,
+        ref_a: np.ndarray,
+        e: np.ndarray,
+        de: np.ndarray,
+        last_x: pin.SE3,
+        last_v: np.ndarray,
+        last_a: np.ndarray,
+    ) -> None: ...
+    def task_state(self, k: int) -> tuple[Any, ...]: ...
+    def set_nominal(self, q_nominal: np.ndarray) -> None: ...
+    def set_reference_state(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        a: np.ndarray,
+        t: float,
+        calls: int,
+        residual: float,
+        target: np.ndarray,
+        scales: np.ndarray,
+    ) -> None: ...
+    def reference_clock(self) -> tuple[float, int, float, np.ndarray]: ...
+    def angular_map(self) -> np.ndarray: ...
 
 class ContactStepKernel:
     """One compiled control period of ``wbc.Simulator`` (substeps, contact step, integration)."""

@@ -251,3 +251,190 @@ def test_the_switch_to_the_python_tick_keeps_the_filtered_limit_weights(icub):
     states = fast.posture_reference_state(), plain.posture_reference_state()
     for x, y, tol in zip(*states, (1e-11, 1e-8, 1e-5), strict=True):
         np.testing.assert_allclose(x, y, atol=tol)
+
+
+# ---------------------------------------------------------------- the run-time stack, compiled
+
+
+def _head_frame(icub):
+    return next(f.name for f in icub.model.frames if "head" in f.name)
+
+
+def _stack_tasks(icub, case, q_desired):
+    """FrameTasks (name, task, weight, priority) of a stack case, targets where q^d has them."""
+    import pinocchio as pin
+
+    from wbc.tasks import FrameTask
+
+    data = icub.model.createData()
+    pin.framesForwardKinematics(icub.model, data, q_desired)
+    # (the chest's orientation, not its whole placement: iCub's "head" frame is on torso_yaw,
+    # and with the chest held in 6-D only the light arms can move the CoM, σ_min(J P) =
+    # 0.005 here, so that q^d runs away under a 2 cm CoM sinusoid, in both ticks alike)
+    spec = {
+        "head": [(_head_frame(icub), "rpy", 1.0, 1)],
+        "levels": [("r_hand", "xyz", 2.0, 0), (_head_frame(icub), "rpy", 1.0, 1),
+                   ("l_hand", "xyz", 1.0, 2)],
+        # a task on a stance foot: in the range of level 0 (J P = 0 to round-off), so the
+        # truncated SVD drops it (the kernel's SVD path)
+        "conflict": [("r_sole", "all", 1.0, 1), ("r_hand", "xyz", 1.0, 1)],
+        "limits": [(_head_frame(icub), "rpy", 1.0, 1)],
+    }[case]  # fmt: skip
+    tasks = []
+    for frame, mask, weight, priority in spec:
+        task = FrameTask(icub, frame, mask, kp=100.0, name=frame)
+        task.set_target(data.oMf[icub.frame_id(frame)].copy())
+        tasks.append((task, weight, priority))
+    return tasks
+
+
+STACK_CASES = ["head", "levels", "conflict", "limits"]
+
+
+@pytest.mark.parametrize("case", STACK_CASES)
+def test_compiled_stack_matches_the_python_stack(icub, case):
+    """Frame tasks in the compiled tick: the same reference, tasks' filters and torques.
+
+    The chest's target turns (5 mrad about x at 0.5 Hz, with its feed-forward), so the
+    filters, the retargets and the hierarchy all run every tick. Tolerances as for the plain
+    tick (module docstring): the reference's hierarchy is solved by Cholesky in the kernel
+    where the levels are well posed and by SVD in Python, the same pseudo-inverses to
+    round-off (1e-15 rad on q^d).
+    """
+    import pinocchio as pin
+
+    reference = Sinusoid(amplitude=0.02, frequency=0.5, axis="y", ramp_periods=0.25)
+    make = lambda backend: momentum_balance(  # noqa: E731
+        icub, TWO, com_reference=reference, backend=backend, reference_limits=case == "limits"
+    )
+    fast, plain = make("kernel"), make("python")
+    stacks = []
+    for ctrl in (fast, plain):
+        tasks = _stack_tasks(icub, case, ctrl.q_desired)
+        for task, weight, priority in tasks:
+            ctrl.add_task(task, weight=weight, priority=priority)
+        stacks.append([task for task, _, _ in tasks])
+    head = _head_frame(icub)
+    start = {id(t): t.target for t in stacks[0] + stacks[1]}
+    sim = Simulator(icub, contact_model="frictional", q0=plain.q_desired, contacts=TWO)
+    w = 2.0 * np.pi * 0.5
+    for i in range(300):
+        t, q, v = sim.time, sim.q, sim.v
+        for tasks in stacks:
+            for task in tasks:
+                if task.frame == head:
+                    goal = start[id(task)].copy()
+                    turn = pin.exp3(np.array([0.005 * np.sin(w * t), 0.0, 0.0]))
+                    goal.rotation = turn @ goal.rotation
+                    task.set_target(
+                        goal, [0, 0, 0, 0.005 * w * np.cos(w * t), 0, 0],
+                        [0, 0, 0, -0.005 * w * w * np.sin(w * t), 0, 0],
+                    )  # fmt: skip
+        tau_fast = fast.compute(t, q, v)
+        tau_plain = plain.compute(t, q, v)
+        assert fast.backend == "kernel" and plain.backend == "python", i
+        assert fast.status.qp_status == plain.status.qp_status == "OK", i
+        scale = max(np.abs(tau_plain).max(), 1.0)
+        assert np.abs(tau_fast - tau_plain).max() / scale < TORQUE_TOLERANCE, i
+        if i % 50 == 49:
+            for x, y in zip(
+                fast.posture_reference_state(), plain.posture_reference_state(), strict=True
+            ):
+                np.testing.assert_allclose(x, y, atol=1e-7)  # ν̇^d: as the plain tick's
+            for a, b in zip(*stacks, strict=True):
+                np.testing.assert_allclose(
+                    a.reference.homogeneous, b.reference.homogeneous, atol=1e-12
+                )
+                np.testing.assert_allclose(a.reference_velocity, b.reference_velocity, atol=1e-9)
+        sim.actuate(tau_plain)
+    # the tasks are met by q^d: the head's reference within the step's round-off
+    data = icub.model.createData()
+    pin.framesForwardKinematics(icub.model, data, fast.posture_reference_state()[0])
+    for task in stacks[0]:
+        if task.frame != "r_sole":
+            err = task.placement_error(data.oMf[task.frame_id], task.reference)[task.mask]
+            # one warm-started step a tick behind a target moving 3 cm/s (head) and the
+            # CoM's 9 cm/s: the lag is the step's second-order remainder, < 1e-5 m
+            assert np.abs(err).max() < 1e-5, (task.name, err)
+
+
+def test_compiled_stack_takes_the_angular_map_at_the_reference(icub):
+    """J_G^ω of the compiled stack is feet_fixed_momentum_map's at the q^d the tick starts
+    from (RuntimeStack._angular_map): to round-off of the centroidal map, 1e-12."""
+    from wbc.tasks.feet_fixed import feet_fixed_momentum_map
+
+    ctrl = momentum_balance(icub, TWO, com_reference=Sinusoid(amplitude=0.03), backend="kernel")
+    (task, _, _), = _stack_tasks(icub, "head", ctrl.q_desired)  # fmt: skip
+    ctrl.add_task(task)
+    q, v = ctrl.q_desired, np.zeros(icub.nv)
+    for k in range(20):
+        before = ctrl.posture_reference_state()[0]
+        ctrl.compute(0.3 + 0.001 * k, q, v)
+        assert ctrl.backend == "kernel"
+        expected = feet_fixed_momentum_map(icub, before, TWO)[3:]
+        np.testing.assert_allclose(ctrl._kernel.angular_map(), expected, atol=1e-12)
+
+
+def test_contact_changes_hand_over_between_the_ticks(icub):
+    """A removal and an arrival with a frame task: the compiled tick runs both stances and
+    the Python tick the transitions, continuing from each other's state.
+
+    Driven by states of a Python run (the CoM over the left sole, r_sole leaving and coming
+    back in 0.2 s); the other controller, on ``"kernel"``, sees the same states and calls.
+    Torques agree to the QP's tolerance (module docstring) at every tick, across the eight
+    hand-overs, although each first compiled tick of a stance starts its QP cold.
+    """
+    from wbc.model.standing import compute_standing_configuration
+
+    feet = icub.contact_list(TWO)
+    over_left = compute_standing_configuration(icub.model, icub.q0, feet, [0.0, 0.0], [0])
+    fast, plain = (
+        momentum_balance(icub, q_desired=over_left, backend=b) for b in ("kernel", "python")
+    )
+    for ctrl in (fast, plain):
+        (task, _, _), = _stack_tasks(icub, "head", over_left)  # fmt: skip
+        ctrl.add_task(task)
+    sim = Simulator(icub, q0=over_left)
+    backends = []
+    for i in range(800):
+        if i == 100:
+            for ctrl in (fast, plain):
+                ctrl.remove_contact("r_sole", transition_time=0.2)
+        if i == 450:
+            for ctrl in (fast, plain):
+                ctrl.add_contact("r_sole", transition_time=0.2)
+        t, q, v = sim.time, sim.q, sim.v
+        tau_fast = fast.compute(t, q, v)
+        tau_plain = plain.compute(t, q, v)
+        backends.append(fast.backend)
+        assert fast.status.qp_status == plain.status.qp_status, i
+        scale = max(np.abs(tau_plain).max(), 1.0)
+        assert np.abs(tau_fast - tau_plain).max() / scale < TORQUE_TOLERANCE, i
+        sim.actuate(tau_plain)
+    assert backends[:100].count("kernel") == 100
+    assert backends[100:300] == ["python"] * 200  # the removal (0.2 s)
+    assert backends[310:450].count("kernel") == 140  # on the left foot
+    assert backends[450:650] == ["python"] * 200  # the arrival
+    assert backends[660:].count("kernel") == 140
+    assert set(fast._runtime._kernels) == {TWO, ONE}
+
+
+def test_a_copy_of_a_compiled_stack_continues_alike(icub):
+    """deepcopy while the compiled stack runs: the copy (kernel made again, its QP cold)
+    continues as the original does, to the QP's tolerance."""
+    import copy
+
+    ctrl = momentum_balance(icub, TWO, com_reference=Sinusoid(amplitude=0.02), backend="kernel")
+    (task, _, _), = _stack_tasks(icub, "head", ctrl.q_desired)  # fmt: skip
+    ctrl.add_task(task)
+    sim = Simulator(icub, q0=ctrl.q_desired, contacts=TWO)
+    for _ in range(50):
+        sim.actuate(ctrl.compute(sim.time, sim.q, sim.v))
+    twin = copy.deepcopy(ctrl)
+    assert twin.tasks["bench" if "bench" in twin.tasks else task.name].reference is not None
+    for _ in range(50):
+        t, q, v = sim.time, sim.q, sim.v
+        tau, tau_twin = ctrl.compute(t, q, v), twin.compute(t, q, v)
+        assert twin.backend == ctrl.backend == "kernel"
+        assert np.abs(tau - tau_twin).max() / max(np.abs(tau).max(), 1.0) < TORQUE_TOLERANCE
+        sim.actuate(tau)

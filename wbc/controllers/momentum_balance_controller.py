@@ -58,7 +58,7 @@ from ..exceptions import (
 )
 from ..model.centroidal import CentroidalState, solve_spd
 from ..model.inverse_kinematics import LIMIT_SCALE_FLOOR, LIMIT_SCALE_SNAP
-from ..model.robot import Robot
+from ..model.robot import QUATERNION_TOLERANCE, Robot
 from ..model.workspace import PinocchioWorkspace
 from ..qp.contact_wrench_qp import FAILED, OK, ContactWrenchQP, JointRows, WrenchSolution
 from ..qp.problem import INFINITY, Problem, Solution
@@ -364,6 +364,8 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
 
         They are not copied: see __setstate__ and :mod:`wbc.model.workspace`.
         """
+        if self._runtime is not None:
+            self._runtime.leave_kernel()  # the Python reference and tasks are made current
         state = super().__getstate__()
         state["_kernel"] = None
         return state
@@ -382,14 +384,8 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
             self._kernel_ticks = 0
             self.backend = "python" if self._kernel is None else "kernel"
 
-    def _make_kernel(
-        self,
-        backend: str,
-        ki: np.ndarray,
-        posture_kd: np.ndarray,
-        constraints: Sequence[ContactWrenchConstraint],
-    ) -> Any:
-        """The compiled tick for this configuration, or None (see ``backend``)."""
+    def _kernel_module(self, backend: str) -> Any:
+        """The compiled kernels' module for this configuration, or None (see ``backend``)."""
         robot = self.robot
         supported = not robot.elastic_joints and self._all_actuated and robot.nq == robot.na + 7
         why_not = "robots with elastic or unactuated joints (the Python tick handles them)"
@@ -399,16 +395,46 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
                 "joint_limits=True (the compiled tick has no joint-limit rows): use "
                 "backend='auto' or 'python'"
             )
-        module = kernels.resolve(backend, supported, "MomentumBalanceController", why_not)
+        return kernels.resolve(backend, supported, "MomentumBalanceController", why_not)
+
+    def _make_kernel(
+        self,
+        backend: str,
+        ki: np.ndarray,
+        posture_kd: np.ndarray,
+        constraints: Sequence[ContactWrenchConstraint],
+    ) -> Any:
+        """The compiled tick for this configuration, or None (see ``backend``)."""
+        module = self._kernel_module(backend)
         if module is None:
             return None
-        frame_ids = np.array([self.robot.contact(c).frame_id for c in self.contacts], np.int32)
+        kernel, self._kernel_out, self._kv = self._build_kernel(
+            module, self.contacts, constraints, self.momentum_task.angular_map
+        )
+        return kernel
+
+    def _build_kernel(
+        self,
+        module: Any,
+        contacts: tuple[str, ...],
+        constraints: Sequence[ContactWrenchConstraint],
+        angular_map: np.ndarray,
+    ) -> tuple[Any, np.ndarray, dict[str, slice | int]]:
+        """A compiled tick on ``contacts``: (kernel, its output buffer, the buffer's fields).
+
+        ``constraints``: one per contact (unused when welded); ``angular_map``: J_G^ω of
+        the angular integral, shape (3, na).
+        """
+        robot = self.robot
+        _, ki, posture_kd, _ = self._kernel_args
+        frame_ids = np.array([robot.contact(c).frame_id for c in contacts], np.int32)
         kernel = module.MomentumBalanceKernel(
             robot.model, frame_ids, module.Law.names[self.law], self.welded
         )
         ref = self._posture_reference
         alpha = 1.0 if ref is None else ref.solver.posture_gain
         kernel.set_numerics(PINV_DAMPING, INFINITY, GN_DAMPING, GN_CONVERGED, alpha)
+        kernel.set_quaternion_tolerance(QUATERNION_TOLERANCE)  # BAD_STATE beyond it
         if ref is not None:  # the reference's joint-limit weighting (GaussNewtonIK)
             q_index, v_index, lower, upper = ref.solver.limits
             kernel.set_reference_limits(
@@ -425,7 +451,7 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
         self._codes = module.Code  # the compiled tick's result codes (defined in its C++)
         kernel.set_momentum_gains(np.asarray(self.momentum_task.kp, float), np.asarray(ki, float))
         kernel.set_posture_gains(self.posture_task.kp, np.asarray(posture_kd, float))
-        kernel.set_desired(self.q_desired, np.ascontiguousarray(self.momentum_task.angular_map))
+        kernel.set_desired(self.q_desired, np.ascontiguousarray(angular_map))
         qp, solver = self.qp, self.qp.hard
         kernel.set_qp(
             [] if self.welded else [np.array(c.G_local, float) for c in constraints],
@@ -438,8 +464,8 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
             solver.eps_infeasible,
             solver.tolerance,
         )
-        self._kernel_out = np.zeros(kernel.output_size())
-        na, n = robot.na, self._nc6
+        out = np.zeros(kernel.output_size())
+        na, n = robot.na, 6 * len(contacts)
         sizes = [("tau", na), ("f", n), ("hdot_star", 6), ("hdot", 6), ("h_error", 6)]
         sizes += [("com", 3), ("com_error", 3), ("joint_error", na), ("qa_d", na), ("dqa_d", na)]
         sizes += [("solve_time", 0), ("iterations", 0), ("residual", 0), ("stages", 4)]
@@ -448,8 +474,7 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
         for name, size in sizes:
             views[name] = slice(i, i + size) if size else i
             i += max(size, 1)
-        self._kv = views
-        return kernel
+        return kernel, out, views
 
     @staticmethod
     def _n_passive(robot: Robot, surfaces: Sequence[object]) -> int:
@@ -724,10 +749,8 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
         start = time.perf_counter()
         x_d, dx_d, ddx_d = self.com_reference.sample(t)
         kernel, out = self._kernel, self._kernel_out
-        if isinstance(q, np.ndarray) and q.shape == (self.robot.nq,):
-            self.robot.check_base_quaternion(q)  # the kernel checks sizes and finiteness only
         try:
-            # sizes and finiteness of q, v are checked by the kernel (code BAD_STATE)
+            # sizes, finiteness and the base quaternion's norm are checked by the kernel
             code = kernel.compute(t, q, v, x_d, dx_d, ddx_d, out)
         except (TypeError, ValueError):  # not float vectors of the right size: convert
             q, v = self.robot.check_state(q, v)  # raises InvalidState, naming what is wrong

@@ -29,6 +29,9 @@
 #include <boost/python.hpp>
 #include <eigenpy/eigenpy.hpp>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -71,17 +74,85 @@ namespace wbc
     return std::chrono::duration<double>(b - a).count();
   }
 
+  using Vector6 = Eigen::Matrix<double, 6, 1>;
+
+  /// A frame task of the reference's kinematic stack (wbc.tasks.frame_task.FrameTask): the
+  /// selected rows of [p - p^d; log3(R R^d^T)] (LOCAL_WORLD_ALIGNED) and the PD filter of its
+  /// reference x^d toward the target x* (FrameTask.advance, the same formulas and order).
+  struct StackTask
+  {
+    int frame_id = 0, priority = 1, dim = 6;
+    double sqrt_weight = 1.0, kp = 0.0, kd = 0.0;
+    Eigen::Matrix<int, 6, 1> rows = Eigen::Matrix<int, 6, 1>::Zero(); // selected rows, first dim
+    pinocchio::SE3 target = pinocchio::SE3::Identity(), reference = pinocchio::SE3::Identity();
+    pinocchio::SE3 last_x = pinocchio::SE3::Identity();
+    Vector6 target_v = Vector6::Zero(), target_a = Vector6::Zero();
+    Vector6 ref_v = Vector6::Zero(), ref_a = Vector6::Zero();
+    Vector6 e = Vector6::Zero(), de = Vector6::Zero();
+    Vector6 last_v = Vector6::Zero(), last_a = Vector6::Zero();
+
+    static Vector6 placement_error(const pinocchio::SE3 & a, const pinocchio::SE3 & b)
+    {
+      Vector6 out;
+      out.head<3>() = a.translation() - b.translation();
+      out.tail<3>() = pinocchio::log3(Eigen::Matrix3d(a.rotation() * b.rotation().transpose()));
+      return out;
+    }
+
+    /// FrameTask.advance: the reference moved by dt [s] toward the target now set.
+    void advance(double dt)
+    {
+      if (!(dt > 0.0))
+        return;
+      const double h2 = 0.5 * dt * dt;
+      const Eigen::Vector3d turn = dt * last_v.tail<3>() + h2 * last_a.tail<3>();
+      const pinocchio::SE3 predicted(
+        Eigen::Matrix3d(pinocchio::exp3(turn) * last_x.rotation()),
+        last_x.translation() + dt * last_v.head<3>() + h2 * last_a.head<3>());
+      const Vector6 dde = -kd * de - kp * e;
+      de += dt * dde;
+      e += placement_error(target, predicted) + dt * de;
+      de += target_v - (last_v + dt * last_a);
+      reference.translation(target.translation() - e.head<3>());
+      reference.rotation(Eigen::Matrix3d(pinocchio::exp3(Eigen::Vector3d(-e.tail<3>())) * target.rotation()));
+      ref_v = target_v - de;
+      ref_a = target_a - dde;
+      last_x = target;
+      last_v = target_v;
+      last_a = target_a;
+    }
+  };
+
+  /// One priority level of the stack: its rows of the stacked residual, and the pieces of
+  /// the hierarchy GaussNewtonIK.direction keeps per level (a = J_i P_{i-1} and a^+).
+  struct StackLevel
+  {
+    int offset = 0, rows = 0;
+    MatrixXd a, pinv, gram, cross, cross_t;
+    VectorXd r, y;
+    bool chol = false;
+    Eigen::JacobiSVD<MatrixXd> svd;
+    Eigen::SelfAdjointEigenSolver<MatrixXd> eig;
+    Eigen::LLT<MatrixXd> llt;
+  };
+
   /// q^d(t) nearest the nominal posture whose CoM is the target, feet fixed
-  /// (wbc.tasks.posture_reference.ComConsistentPosture, all coordinates free).
+  /// (wbc.tasks.posture_reference.ComConsistentPosture, all coordinates free), and, once
+  /// configure() gave it frame tasks, the run-time stack's reference
+  /// (wbc.controllers.runtime_stack): the feet, the CoM and the priority-0 tasks as level 0,
+  /// the other tasks in levels by priority (GaussNewtonIK's hierarchy).
   struct PostureReference
   {
     const Model * model;
     Data data;
     VectorXd q, q_nominal, velocity, acceleration, q_prev, q_next, vel, dq, pull, err, rhs, y;
+    VectorXd z, rhs_level;
     MatrixXd jac, gram;
     Eigen::Matrix<double, 6, Eigen::Dynamic> frame_jac;
     std::vector<int> frame_ids;
     std::vector<pinocchio::SE3> feet;
+    std::vector<StackTask> tasks;   // in row order: the priority-0 ones first
+    std::vector<StackLevel> levels; // empty: one level, the damped step below
     Eigen::LLT<MatrixXd> llt;
     Eigen::Vector3d target;
     bool has_target = false, has_t = false;
@@ -104,6 +175,13 @@ namespace wbc
     double limit_rate = 1.0, limit_snap = 0.0;
     VectorXd scale_state;  // the filtered S (limit_rate < 1), active when scale_active
     bool scale_active = false;
+    // The run-time stack (configure()): the SVD cut-off of the hierarchy (GaussNewtonIK's
+    // rcond) and J_G^omega with the feet fixed at the q^d each tick starts from
+    // (RuntimeStack._angular_map, wbc.tasks.feet_fixed with BASE_DAMPING).
+    double rcond = 1e-10, base_damping = 0.0, mass = 0.0;
+    bool angular_at_reference = false, data_at_q = false;
+    MatrixXd angular_map, base_map;
+    Eigen::Matrix<double, 6, 6> base_gram;
 
     /// scale = diag(S) at q (1 on the unweighted coordinates); false where S = I.
     bool target_scales()
@@ -160,7 +238,7 @@ namespace wbc
     , frame_ids(ids)
     , iterations(iters)
     {
-      const int nv = m.nv, rows = 6 * static_cast<int>(ids.size()) + 3;
+      const int nv = m.nv;
       q = q0;
       q_nominal = q0;
       q_prev = q0;
@@ -170,23 +248,109 @@ namespace wbc
       acceleration.setZero(nv);
       dq.setZero(nv);
       pull.setZero(nv);
+      z.setZero(nv);
+      frame_jac.setZero(6, nv);
+      mass = pinocchio::computeTotalMass(m);
+      pinocchio::framesForwardKinematics(m, data, q0);
+      for (int fid : ids)
+        feet.push_back(data.oMf[fid]);
+      allocate();
+    }
+
+    /// Size the buffers for the feet and tasks now held, and group the rows in levels.
+    void allocate()
+    {
+      const int nv = model->nv;
+      int rows = 6 * static_cast<int>(frame_ids.size()) + 3;
+      int level0 = rows;
+      for (const StackTask & task : tasks)
+      {
+        if (task.priority == 0)
+          level0 += task.dim;
+        rows += task.dim;
+      }
       err.setZero(rows);
       rhs.setZero(rows);
       y.setZero(rows);
       jac.setZero(rows, nv);
       gram.setZero(rows, rows);
-      frame_jac.setZero(6, nv);
       llt = Eigen::LLT<MatrixXd>(rows);
-      pinocchio::framesForwardKinematics(m, data, q0);
-      for (int fid : ids)
-        feet.push_back(data.oMf[fid]);
+      levels.clear();
+      if (level0 == rows)
+        return; // one level: the damped step
+      levels.emplace_back();
+      levels.back().rows = level0;
+      int offset = level0;
+      for (size_t k = 0; k < tasks.size(); ++k)
+      {
+        if (tasks[k].priority == 0)
+          continue;
+        if (k == 0 || tasks[k].priority != tasks[k - 1].priority || levels.size() == 1)
+        {
+          levels.emplace_back();
+          levels.back().offset = offset;
+        }
+        levels.back().rows += tasks[k].dim;
+        offset += tasks[k].dim;
+      }
+      for (StackLevel & level : levels)
+      {
+        level.a.setZero(level.rows, nv);
+        level.pinv.setZero(nv, level.rows);
+        level.r.setZero(level.rows);
+        level.y.setZero(level.rows);
+        level.gram.setZero(level.rows, level.rows);
+        level.llt = Eigen::LLT<MatrixXd>(level.rows);
+        level.svd = Eigen::JacobiSVD<MatrixXd>(level.rows, nv, Eigen::ComputeThinU | Eigen::ComputeThinV);
+        level.eig = Eigen::SelfAdjointEigenSolver<MatrixXd>(level.rows);
+      }
     }
 
-    void linearize(const Eigen::Vector3d & com_target)
+    /// A task's rows of err and jac, from data's kinematics (FrameTask.compute, times sqrt(w)).
+    void task_rows(const StackTask & task, int offset)
     {
       const Model & m = *model;
-      const int rows = static_cast<int>(err.size());
-      jac.bottomRows<3>() = pinocchio::jacobianCenterOfMass(m, data, cref(q), false);
+      const pinocchio::SE3 & placement = data.oMf[task.frame_id];
+      const Vector6 e = StackTask::placement_error(placement, task.reference);
+      frame_jac.setZero();
+      pinocchio::getFrameJacobian(m, data, task.frame_id, kLWA, frame_jac);
+      for (int r = 0; r < task.dim; ++r)
+      {
+        err[offset + r] = task.sqrt_weight * e[task.rows[r]];
+        jac.row(offset + r) = task.sqrt_weight * frame_jac.row(task.rows[r]);
+      }
+    }
+
+    /// J_G^omega with the feet fixed (wbc.tasks.feet_fixed.feet_fixed_momentum_map's angular
+    /// rows) from data's centroidal map and the feet rows of jac, both at q.
+    void update_angular_map()
+    {
+      const int nf = 6 * static_cast<int>(frame_ids.size()), na = model->nv - 6;
+      auto jb = jac.topLeftCorner(nf, 6);
+      base_gram.noalias() = jb.transpose() * jb;
+      base_gram.diagonal().array() += base_damping * base_damping;
+      base_map.noalias() = jb.transpose() * jac.topRightCorner(nf, na);
+      base_map = base_gram.llt().solve(base_map);
+      angular_map = data.Ag.bottomRightCorner(3, na);
+      angular_map.noalias() -= data.Ag.bottomLeftCorner<3, 6>() * base_map;
+    }
+
+    /// data's kinematics and centroidal map at q (computeCentroidalMap: the joint
+    /// placements and Jacobians, the CoM and A_G), unless they are there already: the tick
+    /// computes them at the q^d it ends with (for L_d), where the next step starts.
+    void kinematics()
+    {
+      if (!data_at_q)
+        pinocchio::computeCentroidalMap(*model, data, cref(q));
+      data_at_q = true;
+    }
+
+    void linearize(const Eigen::Vector3d & com_target, bool map)
+    {
+      const Model & m = *model;
+      const int nf = 6 * static_cast<int>(frame_ids.size());
+      kinematics();
+      jac.middleRows<3>(nf) = data.Ag.topRows<3>() / mass; // A_G's linear rows: m J_com
       pinocchio::updateFramePlacements(m, data);
       for (size_t k = 0; k < frame_ids.size(); ++k)
       {
@@ -199,42 +363,183 @@ namespace wbc
         pinocchio::getFrameJacobian(m, data, frame_ids[k], kLWA, frame_jac);
         jac.middleRows<6>(r6) = frame_jac;
       }
-      err.segment<3>(rows - 3) = data.com[0] - com_target;
+      err.segment<3>(nf) = data.com[0] - com_target;
+      int offset = nf + 3;
+      for (const StackTask & task : tasks)
+      {
+        task_rows(task, offset);
+        offset += task.dim;
+      }
+      if (map)
+        update_angular_map();
+    }
+
+    /// a^+ = a^T (a a^T)^-1 by Cholesky when a a^T is well conditioned: its smallest
+    /// eigenvalue (estimated from LLT's reciprocal condition number, within a factor of a
+    /// few) above kWellPosed times ``floor``. There the pseudo-inverse by SVD, which keeps
+    /// every singular value above a cut-off of 1e-10 (squared: 1e-20), is the same to
+    /// round-off. The factor is kept (level.chol), a^+ is never formed. False: use the SVD.
+    static constexpr double kWellPosed = 1e-12;
+    bool cholesky_pinv(StackLevel & level, double floor)
+    {
+      level.gram.noalias() = level.a * level.a.transpose();
+      level.llt.compute(level.gram);
+      level.chol = false;
+      if (level.llt.info() != Eigen::Success)
+        return false;
+      const double norm = level.gram.cwiseAbs().colwise().sum().maxCoeff();
+      level.chol = level.llt.rcond() * norm > kWellPosed * floor;
+      return level.chol;
+    }
+
+    /// a^+ by SVD, singular values at or below ``cutoff`` dropped (level.pinv).
+    void svd_pinv(StackLevel & level, double cutoff)
+    {
+      const VectorXd & s = level.svd.singularValues();
+      level.pinv.setZero();
+      for (Eigen::Index k = 0; k < s.size(); ++k)
+        if (s[k] > cutoff)
+          level.pinv.noalias() +=
+            level.svd.matrixV().col(k) * (level.svd.matrixU().col(k).transpose() / s[k]);
+    }
+
+    /// a^+ of the first level: numpy's pinv(J, rcond) (GaussNewtonIK.direction), by
+    /// Cholesky where J has full row rank (the feet and the CoM away from singular postures).
+    void first_pinv(StackLevel & level)
+    {
+      if (cholesky_pinv(level, level.a.rowwise().squaredNorm().maxCoeff()))
+        return;
+      level.svd.compute(level.a, Eigen::ComputeThinU | Eigen::ComputeThinV);
+      const VectorXd & s = level.svd.singularValues();
+      svd_pinv(level, s.size() ? rcond * s[0] : 0.0);
+    }
+
+    /// a^+ of a level below the first: the truncated SVD of GaussNewtonIK._projected_pinv
+    /// (singular values at or below rcond sigma_max(J_i) dropped), by Cholesky where a
+    /// keeps every direction of J_i well (a level not in conflict with the ones above).
+    void projected_pinv(StackLevel & level, const Eigen::Ref<const MatrixXd> & ji)
+    {
+      if (cholesky_pinv(level, ji.rowwise().squaredNorm().maxCoeff()))
+        return;
+      level.eig.compute(ji * ji.transpose(), Eigen::EigenvaluesOnly);
+      const double top = std::sqrt(std::max(level.eig.eigenvalues().maxCoeff(), 0.0));
+      level.svd.compute(level.a, Eigen::ComputeThinU | Eigen::ComputeThinV);
+      svd_pinv(level, rcond * top);
+    }
+
+    /// z += a^+ r for a solved level.
+    void add_pinv(StackLevel & level, const VectorXd & r)
+    {
+      if (level.chol)
+      {
+        level.y = level.llt.solve(r);
+        z.noalias() += level.a.transpose() * level.y;
+      }
+      else
+        z.noalias() += level.pinv * r;
+    }
+
+    /// x a_k^+ for the rows x of a lower level (m_i x m_k), into level k's ``cross``.
+    void right_pinv(StackLevel & level, const Eigen::Ref<const MatrixXd> & x)
+    {
+      if (level.chol)
+      {
+        level.cross_t.noalias() = level.a * x.transpose();
+        level.llt.solveInPlace(level.cross_t);
+        level.cross = level.cross_t.transpose();
+      }
+      else
+        level.cross.noalias() = x * level.pinv;
+    }
+
+    /// The step of the levels (GaussNewtonIK.direction with several levels), into dq;
+    /// pull and the scales are set.
+    void hierarchy_step(bool weighted)
+    {
+      if (weighted)
+      {
+        jac_scaled.noalias() = jac * scale.asDiagonal();
+        z = pull.cwiseQuotient(scale);
+      }
+      else
+        z = pull;
+      const MatrixXd & a_all = weighted ? jac_scaled : jac;
+      for (size_t i = 0; i < levels.size(); ++i)
+      {
+        StackLevel & level = levels[i];
+        const auto ji = a_all.middleRows(level.offset, level.rows);
+        level.r.noalias() = ji * z;
+        level.r += err.segment(level.offset, level.rows);
+        level.r = -level.r;
+        level.a = ji;
+        if (i == 0)
+          first_pinv(level);
+        else
+        {
+          // a = J_i P_{i-1}, P_{i-1} = I - sum_k a_k^+ a_k (never formed)
+          for (size_t k = 0; k < i; ++k)
+          {
+            right_pinv(levels[k], ji);
+            level.a.noalias() -= levels[k].cross * levels[k].a;
+          }
+          projected_pinv(level, ji);
+        }
+        add_pinv(level, level.r);
+      }
+      if (weighted)
+        dq = z.cwiseProduct(scale);
+      else
+        dq = z;
     }
 
     const VectorXd & update(double time, const Eigen::Vector3d & com)
     {
       const Model & m = *model;
       q_prev = q;
-      const bool converged = has_target && (com.array() == target.array()).all();
+      bool converged = has_target && (com.array() == target.array()).all();
+      if (!tasks.empty())
+      {
+        const double step_dt = has_t ? std::max(time - t, 0.0) : 0.0;
+        for (StackTask & task : tasks)
+          task.advance(step_dt);
+        converged = false;
+      }
       const int steps = (converged && residual < converged_residual) ? 0 : iterations;
+      if (steps == 0 && angular_at_reference)
+        linearize(com, true); // the map at q^d, no step
       for (int i = 0; i < steps; ++i)
       {
-        linearize(com);
+        linearize(com, angular_at_reference && i == 0);
         pinocchio::difference(m, q, q_nominal, pull);
         pull *= posture_gain;
         // dq = alpha p + S (J S)^+ (-e - alpha J p); S = I (no scaling) away from the limits
         const bool weighted = column_scales();
-        if (weighted)
-          jac_scaled.noalias() = jac * scale.asDiagonal();
-        const MatrixXd & a = weighted ? jac_scaled : jac;
-        gram.noalias() = a * a.transpose();
-        gram.diagonal().array() += damping;
-        rhs.noalias() = jac * pull;
-        rhs += err;
-        rhs = -rhs;
-        llt.compute(gram);
-        if (llt.info() == Eigen::Success)
-          y = llt.solve(rhs);
+        if (!levels.empty())
+          hierarchy_step(weighted);
         else
-          y = gram.partialPivLu().solve(rhs);
-        dq = pull;
-        if (weighted)
-          dq.array() += scale.array() * (a.transpose() * y).array();
-        else
-          dq.noalias() += jac.transpose() * y;
+        {
+          if (weighted)
+            jac_scaled.noalias() = jac * scale.asDiagonal();
+          const MatrixXd & a = weighted ? jac_scaled : jac;
+          gram.noalias() = a * a.transpose();
+          gram.diagonal().array() += damping;
+          rhs.noalias() = jac * pull;
+          rhs += err;
+          rhs = -rhs;
+          llt.compute(gram);
+          if (llt.info() == Eigen::Success)
+            y = llt.solve(rhs);
+          else
+            y = gram.partialPivLu().solve(rhs);
+          dq = pull;
+          if (weighted)
+            dq.array() += scale.array() * (a.transpose() * y).array();
+          else
+            dq.noalias() += jac.transpose() * y;
+        }
         pinocchio::integrate(m, q, dq, q_next);
         q.swap(q_next);
+        data_at_q = false;
         residual = dq.cwiseAbs().maxCoeff();
       }
       target = com;
@@ -265,7 +570,6 @@ namespace wbc
     MomentumBalanceKernel(const Model & model, const VectorXi & frame_ids, int law, bool welded)
     : model_(model)
     , data_(model)
-    , ref_data_(model)
     , law_(law)
     , welded_(welded)
     {
@@ -434,6 +738,163 @@ namespace wbc
       configure_reference();
     }
 
+    /// BAD_STATE for a base quaternion whose norm is further than this from 1
+    /// (wbc.model.robot.QUATERNION_TOLERANCE; the default, infinity, checks nothing).
+    void set_quaternion_tolerance(double tolerance)
+    {
+      if (!(tolerance > 0.0))
+        throw std::invalid_argument("set_quaternion_tolerance: tolerance > 0");
+      quaternion_tolerance_ = tolerance;
+    }
+
+    /// The run-time stack of wbc.controllers.runtime_stack: the feet held (one world
+    /// placement per contact of the kernel, in its order), the frame tasks as (frame id,
+    /// selected rows of [lin; ang] (ascending), weight, priority, kp, kd), sorted by
+    /// priority, GaussNewtonIK's SVD cut-off rcond and wbc.tasks.feet_fixed.BASE_DAMPING.
+    /// From then on the angular integral's J_G^omega is taken with the feet fixed at the q^d
+    /// each tick starts from (RuntimeStack._angular_map). The tasks' targets and filter
+    /// states: set_task_target, set_task_state.
+    void set_stack(const bp::list & feet, const bp::list & tasks, double rcond, double base_damping)
+    {
+      if (!reference_)
+        throw std::runtime_error("set_stack needs the default law's reference (set_desired)");
+      if (static_cast<int>(bp::len(feet)) != nc_)
+        throw std::invalid_argument("set_stack: one foot placement per contact of the kernel");
+      if (!(rcond > 0.0) || !(base_damping >= 0.0))
+        throw std::invalid_argument("set_stack: rcond > 0, base_damping >= 0");
+      std::vector<pinocchio::SE3> placements;
+      for (int k = 0; k < nc_; ++k)
+        placements.push_back(bp::extract<pinocchio::SE3>(feet[k]));
+      std::vector<StackTask> stack;
+      int previous = 0;
+      for (int k = 0; k < static_cast<int>(bp::len(tasks)); ++k)
+      {
+        bp::tuple item = bp::extract<bp::tuple>(tasks[k]);
+        StackTask task;
+        task.frame_id = bp::extract<int>(item[0]);
+        const Eigen::VectorXi rows = bp::extract<Eigen::VectorXi>(item[1]);
+        const double weight = bp::extract<double>(item[2]);
+        task.priority = bp::extract<int>(item[3]);
+        task.kp = bp::extract<double>(item[4]);
+        task.kd = bp::extract<double>(item[5]);
+        bool valid = task.frame_id >= 0 && task.frame_id < static_cast<int>(model_.nframes)
+                     && rows.size() >= 1 && rows.size() <= 6 && weight > 0.0
+                     && task.priority >= previous && task.kp >= 0.0 && task.kd >= 0.0;
+        for (Eigen::Index r = 0; valid && r < rows.size(); ++r)
+          valid = rows[r] >= 0 && rows[r] <= 5 && (r == 0 || rows[r] > rows[r - 1]);
+        if (!valid)
+          throw std::invalid_argument(
+            "set_stack: a task needs a frame id in range, 1-6 ascending rows in 0..5, weight > 0, "
+            "priorities sorted and >= 0, kp, kd >= 0");
+        task.dim = static_cast<int>(rows.size());
+        task.rows.head(task.dim) = rows;
+        task.sqrt_weight = std::sqrt(weight);
+        previous = task.priority;
+        stack.push_back(task);
+      }
+      reference_->feet = placements;
+      reference_->tasks = stack;
+      reference_->rcond = rcond;
+      reference_->base_damping = base_damping;
+      reference_->angular_at_reference = true;
+      reference_->residual = std::numeric_limits<double>::infinity();
+      reference_->allocate();
+    }
+
+    /// Task k's target x* (world) and its feed-forward velocity and acceleration (6, LWA).
+    void set_task_target(int k, const pinocchio::SE3 & target, const VectorXd & v, const VectorXd & a)
+    {
+      StackTask & task = stack_task(k);
+      if (v.size() != 6 || a.size() != 6 || !v.allFinite() || !a.allFinite())
+        throw std::invalid_argument("set_task_target: 6 finite numbers each");
+      task.target = target;
+      task.target_v = v;
+      task.target_a = a;
+    }
+
+    /// Task k's filter state (FrameTask: reference, reference_velocity,
+    /// reference_acceleration, _error, _error_rate, _last).
+    void set_task_state(int k, const pinocchio::SE3 & reference, const VectorXd & ref_v,
+                        const VectorXd & ref_a, const VectorXd & e, const VectorXd & de,
+                        const pinocchio::SE3 & last_x, const VectorXd & last_v,
+                        const VectorXd & last_a)
+    {
+      StackTask & task = stack_task(k);
+      for (const VectorXd * x : {&ref_v, &ref_a, &e, &de, &last_v, &last_a})
+        if (x->size() != 6)
+          throw std::invalid_argument("set_task_state: vectors of 6");
+      task.reference = reference;
+      task.ref_v = ref_v;
+      task.ref_a = ref_a;
+      task.e = e;
+      task.de = de;
+      task.last_x = last_x;
+      task.last_v = last_v;
+      task.last_a = last_a;
+    }
+
+    /// Task k's filter state, in set_task_state's order.
+    bp::tuple task_state(int k)
+    {
+      const StackTask & task = stack_task(k);
+      return bp::make_tuple(task.reference, VectorXd(task.ref_v), VectorXd(task.ref_a),
+                            VectorXd(task.e), VectorXd(task.de), task.last_x,
+                            VectorXd(task.last_v), VectorXd(task.last_a));
+    }
+
+    /// The nominal posture the reference is pulled toward (nq).
+    void set_nominal(const VectorXd & q_nominal)
+    {
+      if (!reference_ || q_nominal.size() != nq_ || !q_nominal.allFinite())
+        throw std::invalid_argument("set_nominal: the default law's reference and nq finite numbers");
+      reference_->q_nominal = q_nominal;
+      reference_->residual = std::numeric_limits<double>::infinity();
+    }
+
+    /// The reference's whole state (ComConsistentPosture: q, velocity, acceleration, _t,
+    /// _calls, _residual, _target; GaussNewtonIK.scale_state): t or the target NaN when
+    /// unset, scales empty where the step is unweighted.
+    void set_reference_state(const VectorXd & q, const VectorXd & v, const VectorXd & a, double t,
+                             int calls, double residual, const VectorXd & target,
+                             const VectorXd & scales)
+    {
+      if (!reference_ || q.size() != nq_ || v.size() != nv_ || a.size() != nv_
+          || target.size() != 3 || (scales.size() != 0 && scales.size() != nv_))
+        throw std::invalid_argument("set_reference_state: sizes nq, nv, nv, 3 and nv or 0");
+      PostureReference & ref = *reference_;
+      ref.q = q;
+      ref.data_at_q = false;
+      ref.velocity = v;
+      ref.acceleration = a;
+      ref.has_t = std::isfinite(t);
+      ref.t = ref.has_t ? t : 0.0;
+      ref.calls = calls;
+      ref.residual = residual;
+      ref.has_target = target.allFinite();
+      if (ref.has_target)
+        ref.target = target;
+      ref.scale_active = scales.size() == nv_;
+      if (ref.scale_active)
+        ref.scale_state = scales;
+    }
+
+    /// (t, calls, residual, target) of the reference (NaN where unset).
+    bp::tuple reference_clock() const
+    {
+      if (!reference_)
+        return bp::make_tuple();
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      const PostureReference & ref = *reference_;
+      const Eigen::Vector3d target = ref.has_target ? ref.target : Eigen::Vector3d::Constant(nan);
+      return bp::make_tuple(ref.has_t ? ref.t : nan, ref.calls, ref.residual, VectorXd(target));
+    }
+
+    /// J_G^omega the angular integral used at the last tick (3 x na).
+    MatrixXd angular_map() const
+    {
+      return angular_map_;
+    }
+
     /// Per contact: G_local (r x 6) and its upper bounds (r); the optional torque limits (na
     /// or empty); the QP settings of ContactWrenchQP / ProxQPSolver (max_iter caps proxsuite's
     /// outer loop, max_iter_in its inner loop per outer iteration; eps_infeasible is
@@ -523,7 +984,7 @@ namespace wbc
       if (!qp_)
         throw std::runtime_error("set_qp() was not called");
       if (!q.allFinite() || !v.allFinite() || !x_d.allFinite() || !dx_d.allFinite()
-          || !ddx_d.allFinite())
+          || !ddx_d.allFinite() || std::abs(q.segment<4>(3).norm() - 1.0) > quaternion_tolerance_)
         return kBadState;
       const auto start = Clock::now();
       x_d_ = x_d;
@@ -542,7 +1003,10 @@ namespace wbc
         qa_d_ = q_d.tail(na_);
         dqa_d_ = reference_->velocity.tail(na_);
         ddqa_d_ = reference_->acceleration.tail(na_);
-        const auto & ag = pinocchio::computeCentroidalMap(model_, ref_data_, cref(q_d));
+        if (reference_->angular_at_reference)
+          angular_map_ = reference_->angular_map;
+        reference_->kinematics(); // A_G at q^d, in the reference's data
+        const auto & ag = reference_->data.Ag;
         rates_.col(0) = reference_->velocity;
         rates_.col(1) = reference_->acceleration;
         Eigen::Matrix<double, 3, 2> angular = ag.bottomRows<3>() * rates_;
@@ -773,6 +1237,13 @@ namespace wbc
     }
 
   private:
+    StackTask & stack_task(int k)
+    {
+      if (!reference_ || k < 0 || k >= static_cast<int>(reference_->tasks.size()))
+        throw std::out_of_range("no stack task of that index");
+      return reference_->tasks[static_cast<size_t>(k)];
+    }
+
     /// Give the posture reference (rebuilt by set_desired) the numerics of set_numerics.
     void configure_reference()
     {
@@ -895,7 +1366,7 @@ namespace wbc
     }
 
     const Model & model_;
-    Data data_, ref_data_;
+    Data data_;
     int law_;
     bool welded_;
     std::vector<int> frame_ids_;
@@ -920,6 +1391,7 @@ namespace wbc
     int n_in_ = 0, max_iter_ = 0, max_iter_in_ = 0;
     bool numerics_set_ = false;
     double pinv_damping_ = 0.0, infinity_ = 0.0;
+    double quaternion_tolerance_ = std::numeric_limits<double>::infinity();
     double gn_damping_ = 0.0, gn_converged_ = 0.0, posture_gain_ = 1.0;
     Eigen::VectorXi limit_q_, limit_v_;
     VectorXd limit_lower_, limit_upper_;
@@ -968,5 +1440,14 @@ void wbc_expose_momentum_balance()
     .def("posture_reference", &MomentumBalanceKernel::posture_reference)
     .def("reference_scales", &MomentumBalanceKernel::reference_scales)
     .def("wrench_map", &MomentumBalanceKernel::wrench_map)
+    .def("set_quaternion_tolerance", &MomentumBalanceKernel::set_quaternion_tolerance)
+    .def("set_stack", &MomentumBalanceKernel::set_stack)
+    .def("set_task_target", &MomentumBalanceKernel::set_task_target)
+    .def("set_task_state", &MomentumBalanceKernel::set_task_state)
+    .def("task_state", &MomentumBalanceKernel::task_state)
+    .def("set_nominal", &MomentumBalanceKernel::set_nominal)
+    .def("set_reference_state", &MomentumBalanceKernel::set_reference_state)
+    .def("reference_clock", &MomentumBalanceKernel::reference_clock)
+    .def("angular_map", &MomentumBalanceKernel::angular_map)
     .def("status_name", &MomentumBalanceKernel::status_name);
 }

@@ -25,9 +25,14 @@ Both maps keep the stance feet at zero acceleration for a given f, so any blend 
 and with the contact's wrench at zero the two maps describe the same closed loop. A
 transition time of 0 is the abrupt switch (the contact enters or leaves the QP at once).
 
-The compiled tick has a fixed stance and stack: at the first run-time change the controller
-moves to this Python tick for good (its ``backend`` becomes ``"python"``), continuing from
-the compiled tick's postural reference.
+The compiled tick (``backend`` ``"auto"`` or ``"kernel"``) runs every tick it can: a fixed
+stance with no transition due or under way and no task tracked by the torque map
+(``tracking_kp``). Frame tasks, their targets and filters, the hierarchy of priorities, the
+nominal posture's motions and J_G^ω at q^d are all compiled (momentum_balance_kernel.cpp,
+one kernel per stance, made at its first use). A transition, a tracked task or a change of
+the stack runs the Python tick, which first takes the kernel's state (q^d, ν^d, ν̇^d, the
+limit weights, every task's filter); the next compiled tick gets it back, so the reference
+is continuous through every hand-over. ``backend`` says which tick ran last.
 """
 
 from __future__ import annotations
@@ -40,6 +45,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
+from .. import kernels
 from ..exceptions import (
     ChoiceError,
     ConfigError,
@@ -52,7 +58,7 @@ from ..model.centroidal import CentroidalState, solve_spd
 from ..model.workspace import PinocchioWorkspace
 from ..qp.contact_wrench_qp import ContactWrenchQP
 from ..references.com_trajectories import MinimumJerk
-from ..tasks.feet_fixed import feet_fixed_momentum_map
+from ..tasks.feet_fixed import BASE_DAMPING, feet_fixed_momentum_map
 from ..tasks.frame_task import FrameTask
 
 if TYPE_CHECKING:
@@ -157,6 +163,7 @@ class _ContactSet:
             time_limit=old.hard.time_limit,
         )
         self.qp.cold_retry = caps
+        self.constraints = constraints
         self.buffers: TorqueMapBuffers = TorqueMapBuffers(robot.na, 6 * len(contacts), robot.nv)
         self.angular_map = feet_fixed_momentum_map(robot, ctrl.q_desired, contacts)[3:]
 
@@ -166,8 +173,19 @@ class _ContactSet:
         self = cls.__new__(cls)
         self.contacts = ctrl.contacts
         self.state, self.qp, self.buffers = ctrl.state, ctrl.qp, ctrl._buffers
+        self.constraints = list(ctrl.wrench_constraints)
         self.angular_map = ctrl.momentum_task.angular_map
         return self
+
+
+@dataclass
+class CompiledTick:
+    """The compiled tick of one stance: its kernel, output buffer and the buffer's fields."""
+
+    contacts: tuple[str, ...]
+    kernel: Any
+    out: np.ndarray
+    views: dict[str, slice | int]
 
 
 class RuntimeStack(PinocchioWorkspace):
@@ -203,31 +221,160 @@ class RuntimeStack(PinocchioWorkspace):
         self._unload: dict[str, float] = {}
         self._holds: dict[str, pin.SE3] = {}  # sole placements held during a transition
         self._map_data = self.robot.model.createData()  # J_G^ω at q^d (_angular_map)
-        self._switch_from_kernel()
+        # the compiled ticks, one per stance, and the one running (None: Python's tick)
+        self._module = None if ctrl._kernel is None else ctrl._kernel_module(ctrl._kernel_args[0])
+        self._kernels: dict[tuple[str, ...], CompiledTick] = {}
+        self._active: CompiledTick | None = None
+        self._bound: list[FrameTask] = []  # the reference's tasks, in the kernel's order
+        self._tracking = False  # a task tracked by the torque map (the Python tick's)
+        self._fallback = (ctrl.state, ctrl.qp)  # the running kernel's stance, in Python
+        if ctrl._kernel is not None:
+            own = CompiledTick(ctrl.contacts, ctrl._kernel, ctrl._kernel_out, ctrl._kv)
+            self._kernels[ctrl.contacts] = self._active = own
+        self.leave_kernel()
 
-    # -------------------------------------------------------------- set-up
-    def _switch_from_kernel(self) -> None:
-        """Leave the compiled tick, continuing from its postural reference."""
-        ctrl = self.ctrl
-        kernel = ctrl._kernel
-        if kernel is None:
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle/copy support: the compiled ticks are not copied (made again when used)."""
+        self.leave_kernel()
+        state = super().__getstate__()
+        state["_kernels"] = {}
+        state["_module"] = self._module is not None  # the module itself is not picklable
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore; the compiled ticks are made again at their first use."""
+        super().__setstate__(state)
+        self._module = kernels.load() if self._module else None
+
+    # ------------------------------------------------------- compiled tick
+    def leave_kernel(self) -> None:
+        """Take the compiled tick's state into the Python reference and tasks, and stop it.
+
+        The next tick the kernel can run gives the state back (:meth:`_enter_kernel`).
+        """
+        ctrl, active = self.ctrl, self._active
+        if active is None:
             return
+        kernel = active.kernel
         ref = ctrl._posture_reference
         if ctrl._kernel_ticks and ref is not None:
-            state = kernel.posture_reference()
-            if state is not None:
-                q_d, v_d, a_d = (np.array(x, dtype=float) for x in state)
-                ref.q = q_d
-                ref.velocity[:] = v_d
-                ref.acceleration[:] = a_d
-                ref._t = ctrl._t_last
-                ref._calls = max(ref._calls, 1)
-                ref._target = None
-                scales = kernel.reference_scales()  # the filtered limit weights go on too
-                ref.solver.scale_state = None if scales is None else np.array(scales, float)
+            q_d, v_d, a_d = (np.array(x, dtype=float) for x in kernel.posture_reference())
+            ref.q = q_d
+            ref.velocity[:] = v_d
+            ref.acceleration[:] = a_d
+            t_ref, calls, residual, target = kernel.reference_clock()
+            ref._t = None if math.isnan(t_ref) else float(t_ref)
+            ref._calls = int(calls)
+            ref._residual = float(residual)
+            target = np.array(target, dtype=float)
+            ref._target = target if np.isfinite(target).all() else None
+            scales = kernel.reference_scales()  # the filtered limit weights go on too
+            ref.solver.scale_state = None if scales is None else np.array(scales, float)
+            ctrl._qa_d = ref.q[self.robot.actuated_q]
+            ctrl._dqa_d = ref.velocity[ctrl._act]
+            ctrl._ddqa_d = ref.acceleration[ctrl._act]
+        for task in self._bound:
+            task._unbind(pull=bool(ctrl._kernel_ticks))
+        self._bound = []
+        self._active = None
         ctrl._kernel = None
+        ctrl._kernel_ticks = 0
         ctrl.backend = "python"
 
+    def _python_needed(self, t: float) -> bool:
+        """Whether the tick at t is Python's.
+
+        It is with no kernel, a transition due or under way, or a task tracked by the torque
+        map.
+        """
+        if self._module is None:
+            return True
+        for tr in self.transitions.values():
+            if math.isnan(tr.t_start) or t >= tr.t_start:
+                return True
+        return self._tracking
+
+    def _enter_kernel(self, contacts: tuple[str, ...]) -> bool:
+        """Give the compiled tick of ``contacts`` the Python state; False if it cannot run."""
+        ctrl = self.ctrl
+        ref = ctrl._posture_reference
+        if ref is not None and tuple(self._feet) != contacts:
+            return False  # feet held in q^d that are not the stance's: Python's tick
+        compiled = self._kernels.get(contacts)
+        if compiled is None:
+            cs = self._contact_set(contacts, False)
+            kernel, out, views = ctrl._build_kernel(
+                self._module, contacts, cs.constraints, cs.angular_map
+            )
+            compiled = self._kernels[contacts] = CompiledTick(contacts, kernel, out, views)
+        kernel = compiled.kernel
+        if ref is not None:
+            tasks = sorted(ref.tasks, key=lambda task: task.priority)  # stable: level order
+            kernel.set_stack(
+                [self._feet[c] for c in contacts],
+                [
+                    (
+                        t.frame_id,
+                        np.flatnonzero(t.mask).astype(np.int32),
+                        t.weight,
+                        t.priority,
+                        t.kp,
+                        t.kd,
+                    )
+                    for t in tasks
+                ],
+                ref.solver.rcond,
+                BASE_DAMPING,
+            )
+            for i, task in enumerate(tasks):
+                task._bind(kernel, i)
+            self._bound = tasks
+            kernel.set_nominal(ref.q_nominal)
+            scales = ref.solver.scale_state
+            kernel.set_reference_state(
+                ref.q,
+                ref.velocity,
+                ref.acceleration,
+                math.nan if ref._t is None else ref._t,
+                ref._calls,
+                ref._residual,
+                np.full(3, math.nan) if ref._target is None else ref._target,
+                np.zeros(0) if scales is None else scales,
+            )
+        cs = self._contact_set(contacts, False)
+        self._fallback = (cs.state, cs.qp)
+        ctrl._kernel, ctrl._kernel_out, ctrl._kv = kernel, compiled.out, compiled.views
+        ctrl._kernel_ticks = 0
+        ctrl.backend = "kernel"
+        self._active = compiled
+        return True
+
+    def _compute_compiled(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The tick by the stance's kernel (entered), with the targets and nominal pushed."""
+        ctrl = self.ctrl
+        for task in self._bound:
+            if task._target_version != task._pushed_version:
+                task._push_target()
+        if self._posture is not None:
+            self._move_nominal(t)
+            ref = ctrl._posture_reference
+            if ref is not None:
+                ctrl._kernel.set_nominal(ref.q_nominal)
+        ctrl.state, ctrl.qp = self._fallback  # the soft fallback's
+        return ctrl._compute_kernel(t, q, v)
+
+    def _move_nominal(self, t: float) -> None:
+        """Move the nominal posture of a posture motion to t (ended after its duration)."""
+        ref = self.ctrl._posture_reference
+        if ref is None or self._posture is None:
+            return
+        if self._posture[2] == -math.inf:
+            self._posture = (*self._posture[:2], t, self._posture[3])
+        ref.set_nominal(self._nominal_at(t))
+        if t >= self._posture[2] + self._posture[3]:
+            self._posture = None
+
+    # -------------------------------------------------------------- set-up
     def _reference(self, what: str) -> Any:
         ref = self.ctrl._posture_reference
         if ref is None:
@@ -271,10 +418,12 @@ class RuntimeStack(PinocchioWorkspace):
             hold.priority = 0
             holds.append(hold)
         ref.configure(feet, [*holds, *self.tasks.values()])
+        self._tracking = any(task.tracking_kp is not None for task in self.tasks.values())
 
     # --------------------------------------------------------------- tasks
     def add_task(self, task: FrameTask, weight: float = 1.0, priority: int = 1) -> None:
         """Add a frame task; its reference starts where q^d has the frame (no jump)."""
+        self.leave_kernel()
         ref = self._reference("a frame task")
         if not isinstance(task, FrameTask):
             raise InvalidParameter("task", task, "must be a wbc.tasks.FrameTask")
@@ -298,6 +447,7 @@ class RuntimeStack(PinocchioWorkspace):
         q^d there within ≈ 1/α ticks, α the reference's posture gain). A released foot the
         task moved is held where q^d has it.
         """
+        self.leave_kernel()
         if name not in self.tasks:
             raise ChoiceError("task", str(name), self.tasks)
         duration = require_positive("transition_time", transition_time, allow_zero=True)
@@ -315,6 +465,7 @@ class RuntimeStack(PinocchioWorkspace):
         t: float | None = None,
     ) -> None:
         """Move the nominal posture by minimum jerk over ``duration`` [s] from time t."""
+        self.leave_kernel()
         ref = self._reference("set_posture")
         robot, model = self.robot, self.robot.model
         duration = require_positive("duration", duration, allow_zero=True)
@@ -378,6 +529,7 @@ class RuntimeStack(PinocchioWorkspace):
 
     def remove_contact(self, name: str, transition_time: float, t: float | None) -> None:
         """Schedule the removal of an active contact (module docstring)."""
+        self.leave_kernel()
         duration = self._check_transition(name, transition_time)
         if name not in self.ctrl.contacts:
             raise InvalidParameter("contact", name, f"not active (active: {self.ctrl.contacts})")
@@ -388,6 +540,7 @@ class RuntimeStack(PinocchioWorkspace):
 
     def add_contact(self, name: str, transition_time: float, t: float | None) -> None:
         """Schedule the arrival of a declared contact (module docstring)."""
+        self.leave_kernel()
         duration = self._check_transition(name, transition_time)
         if name in self.ctrl.contacts:
             raise InvalidParameter("contact", name, "already active")
@@ -571,9 +724,18 @@ class RuntimeStack(PinocchioWorkspace):
         import time
 
         ctrl = self.ctrl
+        python = self._python_needed(t)
+        if python:
+            self.leave_kernel()
+        elif self._active is not None and self._active.contacts == ctrl.contacts:
+            return self._compute_compiled(t, q, v)
         start = time.perf_counter()
         q, v = self.robot.check_state(q, v)
         self._advance_schedule(t)
+        if not python:
+            self.leave_kernel()
+            if self._enter_kernel(ctrl.contacts):
+                return self._compute_compiled(t, q, v)
         contacts = ctrl.contacts
         ramping = any(tr.t_start <= t < tr.t_end for tr in self.transitions.values())
         cs = self._contact_set(contacts, ramping)
@@ -587,7 +749,6 @@ class RuntimeStack(PinocchioWorkspace):
                 tr.f_start = max(self._normal_force(tr.name, cs.state), 0.0) + self._f_min
         bounds, blend = self._phase(t)
         without: _ContactSet | None = None
-        ref = ctrl._posture_reference
         if blend is not None:
             without = self._contact_set(tuple(c for c in contacts if c != blend[0]), False)
             without.state.update(q, v)
@@ -596,12 +757,7 @@ class RuntimeStack(PinocchioWorkspace):
         else:
             angular = self._angular_map(cs)
         ctrl.momentum_task.angular_map = angular
-        if ref is not None and self._posture is not None:
-            if self._posture[2] == -math.inf:
-                self._posture = (*self._posture[:2], t, self._posture[3])
-            ref.set_nominal(self._nominal_at(t))
-            if t >= self._posture[2] + self._posture[3]:
-                self._posture = None
+        self._move_nominal(t)
         t_dynamics = time.perf_counter()
         x_d, hdot_star = ctrl._momentum_rate_desired(cs.state, t)
         phi, t0, consistency = ctrl._torque_map(cs.state, q, v, cs.buffers)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -139,9 +140,13 @@ class FrameTask(PinocchioWorkspace):
         self._target_velocity = np.zeros(6)
         self._target_acceleration = np.zeros(6)
         # reference state of the filter (x^d, ẋ^d, ẍ^d), LWA
-        self.reference: pin.SE3 | None = None
-        self.reference_velocity = np.zeros(6)
-        self.reference_acceleration = np.zeros(6)
+        self._reference: pin.SE3 | None = None
+        self._reference_velocity = np.zeros(6)
+        self._reference_acceleration = np.zeros(6)
+        # the compiled tick that runs the filter (kernel, index), and the target it has
+        self._remote: tuple[Any, int] | None = None
+        self._target_version = 0
+        self._pushed_version = -1
         self._error = np.zeros(6)
         self._error_rate = np.zeros(6)
         self._last: tuple[pin.SE3, np.ndarray, np.ndarray] = (
@@ -169,6 +174,7 @@ class FrameTask(PinocchioWorkspace):
         self._target = placement.copy()
         self._target_velocity = self._twist("velocity", velocity)
         self._target_acceleration = self._twist("acceleration", acceleration)
+        self._target_version += 1
 
     @staticmethod
     def _twist(name: str, value: object) -> np.ndarray:
@@ -197,12 +203,87 @@ class FrameTask(PinocchioWorkspace):
         return self._target
 
     # --------------------------------------------------------- reference filter
+    @property
+    def reference(self) -> pin.SE3 | None:
+        """The reference x^d the kinematic stack puts the frame at (world).
+
+        None before the task is added to a controller.
+        """
+        self._pull()
+        return self._reference
+
+    @property
+    def reference_velocity(self) -> np.ndarray:
+        """ẋ^d, LOCAL_WORLD_ALIGNED [lin; ang], shape (6,) [m/s, rad/s]."""
+        self._pull()
+        return self._reference_velocity
+
+    @property
+    def reference_acceleration(self) -> np.ndarray:
+        """ẍ^d, LOCAL_WORLD_ALIGNED [lin; ang], shape (6,) [m/s², rad/s²]."""
+        self._pull()
+        return self._reference_acceleration
+
+    def _filter_state(self) -> tuple[Any, ...]:
+        """(x^d, ẋ^d, ẍ^d, e, ė, x*_prev, v*_prev, a*_prev): the filter's whole state."""
+        return (
+            self._reference,
+            self._reference_velocity,
+            self._reference_acceleration,
+            self._error,
+            self._error_rate,
+            *self._last,
+        )
+
+    def _bind(self, kernel: Any, index: int) -> None:
+        """Hand the filter to a compiled tick (its task ``index``); it runs there from now."""
+        kernel.set_task_state(index, *self._filter_state())
+        self._remote = (kernel, index)
+        self._push_target()
+
+    def _push_target(self) -> None:
+        """Give the compiled tick the target now set."""
+        if self._remote is None:  # pragma: no cover - callers check
+            return
+        kernel, index = self._remote
+        kernel.set_task_target(
+            index, self._require_target(), self._target_velocity, self._target_acceleration
+        )
+        self._pushed_version = self._target_version
+
+    def _pull(self) -> None:
+        """Refresh the Python copy of the filter from the compiled tick that runs it."""
+        if self._remote is None:
+            return
+        kernel, index = self._remote
+        ref, ref_v, ref_a, e, de, last_x, last_v, last_a = kernel.task_state(index)
+        self._reference = ref
+        self._reference_velocity[:] = ref_v
+        self._reference_acceleration[:] = ref_a
+        self._error[:] = e
+        self._error_rate[:] = de
+        self._last = (last_x, np.array(last_v, dtype=float), np.array(last_a, dtype=float))
+
+    def _unbind(self, pull: bool) -> None:
+        """Take the filter back from the compiled tick (its state with ``pull``)."""
+        if pull:
+            self._pull()
+        self._remote = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle/copy support: the filter's state, without the compiled tick's handle."""
+        self._pull()
+        state = super().__getstate__()
+        state["_remote"] = None
+        return state
+
     def start(self, placement: pin.SE3) -> None:
         """Start the reference at ``placement``, at rest (where q^d has the frame)."""
         target = self._require_target()
-        self.reference = placement.copy()
-        self.reference_velocity[:] = 0.0
-        self.reference_acceleration[:] = 0.0
+        self._remote = None
+        self._reference = placement.copy()
+        self._reference_velocity[:] = 0.0
+        self._reference_acceleration[:] = 0.0
         self._error = self.placement_error(target, placement)
         self._error_rate = self._target_velocity.copy()
         self._last = (
@@ -221,7 +302,7 @@ class FrameTask(PinocchioWorkspace):
         through the PD dynamics.
         """
         target = self._require_target()
-        if self.reference is None:
+        if self._reference is None:
             raise ConfigError(f"frame task {self.name!r} is not in a controller")
         if dt <= 0.0:
             return
@@ -237,10 +318,10 @@ class FrameTask(PinocchioWorkspace):
         # velocity enters ė from now on (so x^d and ẋ^d stay continuous)
         e += self.placement_error(target, predicted) + dt * de
         de += self._target_velocity - (v_prev + dt * a_prev)
-        self.reference.translation = target.translation - e[:3]
-        self.reference.rotation = pin.exp3(-e[3:]) @ target.rotation
-        self.reference_velocity[:] = self._target_velocity - de
-        self.reference_acceleration[:] = self._target_acceleration - dde
+        self._reference.translation = target.translation - e[:3]
+        self._reference.rotation = pin.exp3(-e[3:]) @ target.rotation
+        self._reference_velocity[:] = self._target_velocity - de
+        self._reference_acceleration[:] = self._target_acceleration - dde
         self._last = (
             target.copy(),
             self._target_velocity.copy(),
@@ -258,7 +339,7 @@ class FrameTask(PinocchioWorkspace):
     # ------------------------------------------------------- kinematic residual
     def compute(self, model: pin.Model, data: pin.Data, err: np.ndarray, jac: np.ndarray) -> None:
         """The stack's residual e = mask(x(q) ⊖ x^d) (dim,) and J (dim, nv), from ``data``."""
-        ref = self.reference if self.reference is not None else self._require_target()
+        ref = self._reference if self._reference is not None else self._require_target()
         placement = data.oMf[self.frame_id]
         err[:] = self.placement_error(placement, ref)[self.mask]
         jac[:] = pin.getFrameJacobian(model, data, self.frame_id, _LWA)[self.mask]
