@@ -50,7 +50,8 @@ def test_bench_quick_reports_every_field(tmp_path, capsys, robot):
     # the backends in use are reported; with the kernels installed, the C++ floor too
     assert result["backend"] in ("kernel", "python")
     assert result["sim_backend"] in ("kernel", "python")
-    assert result["tick_frame_task_backend"] == "python"  # the compiled tick has no tasks yet
+    # the stack runs in the compiled tick too, where the plain tick does
+    assert result["tick_frame_task_backend"] == result["backend"]
     if result["backend"] == "kernel":
         assert math.isfinite(result["floor_compiled_median_us"])
         assert result["floor_compiled_median_us"] > 0

@@ -62,7 +62,7 @@ def run_benchmark(
         A flat dict; the keys of ``wbc bench --json`` (``tick_median_us``,
         ``floor_median_us``, ``tick_frame_task_median_us`` with its backend and
         ``tick_frame_task_over_tick``: the same states with one frame task added (the
-        head held, in the kinematic reference), ``sim_rigid_step_us``,
+        chest upright, in the kinematic reference), ``sim_rigid_step_us``,
         ``sim_frictional_step_us``,
         ``realtime_factor``, ``linearize_s``, ...), and TSID's side by side: ``tsid`` (its
         version, or ``"skipped: ..."`` with the reason), ``tsid_tick_median_us``,
@@ -224,10 +224,13 @@ def run_benchmark(
 
 
 def _with_frame_task(robot: Any, ctrl: Any) -> Any:
-    """``ctrl`` with one more task: its highest body frame (on the head) held where q^d has it.
+    """``ctrl`` with one more task: its highest body frame's orientation held where q^d has it.
 
     The issue's case for the stack's cost: two contacts, the CoM and one frame task
-    (:class:`wbc.tasks.FrameTask`, all six axes, in the kinematic reference).
+    (:class:`wbc.tasks.FrameTask`, priority 1, in the kinematic reference). The orientation
+    only ("keep the chest upright"): on iCub that frame is the head's, on ``torso_yaw``, and
+    its whole placement held while the CoM sways leaves only the light arms to move the CoM
+    (σ_min of the task's projected Jacobian 0.005), which runs q^d away within 0.3 s.
     """
     from ..tasks.frame_task import FrameTask
 
@@ -235,7 +238,7 @@ def _with_frame_task(robot: Any, ctrl: Any) -> Any:
     pin.framesForwardKinematics(model, data, ctrl.q_desired)
     bodies = [i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY]
     top = max(bodies, key=lambda i: data.oMf[i].translation[2])
-    task = FrameTask(robot, model.frames[top].name, name="bench")
+    task = FrameTask(robot, model.frames[top].name, "rpy", name="bench")
     task.set_target(data.oMf[top].copy())
     ctrl.add_task(task)
     return ctrl
