@@ -817,7 +817,7 @@ class RuntimeChanges:
 
     # ------------------------------------------------- run-time tasks and contacts
     def _stack(self, what: str | None = None) -> RuntimeStack:
-        """The run-time stack, made at the first change (the tick becomes Python's)."""
+        """The run-time stack, made at the first change (module docstring: which tick runs)."""
         if what is not None and self._posture_reference is None:
             raise ConfigError(
                 f"{what} shapes the default law's postural reference; this controller's law "
