@@ -103,11 +103,12 @@ class Solution:
 
     Attributes:
         found: True when x is finite and meets every constraint within tolerance.
-        status: The solver's status (e.g. "PROXQP_SOLVED") or our verdict
-            ("RESIDUAL_TOO_LARGE", "NON_FINITE", "TIME_LIMIT").
+        status: The solver's status (e.g. "PROXQP_SOLVED"), "ACTIVE_SET" (the last
+            solution's active set verified optimal, :mod:`wbc.qp.active_set`), or our
+            verdict ("RESIDUAL_TOO_LARGE", "NON_FINITE", "TIME_LIMIT").
         x: The primal solution, shape (n,).
         iterations: Solver iterations: proxsuite's total inner (Newton) steps, at most the
-            solver's ``max_iter``.
+            solver's ``max_iter`` (0 for "ACTIVE_SET").
         solve_time: Wall time of the solve [s].
         primal_residual: Largest equality or inequality violation found by our check.
     """

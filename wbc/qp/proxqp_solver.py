@@ -9,6 +9,7 @@ import numpy as np
 import proxsuite
 
 from ..exceptions import InvalidParameter, require_positive
+from .active_set import active_sides, solve_on_active_set
 from .problem import Problem, Solution
 
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
@@ -66,6 +67,13 @@ class ProxQPSolver:
     left, called again from its own result with what remains. So
     ``Solution.iterations ≤ max_iter`` always. A well-posed contact QP needs 1–5 steps.
 
+    **The last active set first.** After a solve that was found, the next one first tries
+    the previous solution's active set (:func:`wbc.qp.active_set.solve_on_active_set`, its
+    KKT conditions checked to ``eps_abs``): when it holds, the answer is the QP's exact
+    solution with no proxsuite iteration (status ``"ACTIVE_SET"``, 0 iterations) and is
+    handed to proxsuite as its next warm start; when it does not, proxsuite solves as before.
+    ``active_set=False`` turns the shortcut off.
+
     ``time_limit`` adds a wall-clock cap: the solve then runs in chunks of
     :attr:`CHUNK_OUTER` outer iterations, each warm-started from the previous chunk, and stops
     with status ``"TIME_LIMIT"`` once the elapsed time exceeds the limit (checked between
@@ -83,6 +91,7 @@ class ProxQPSolver:
         max_iter_in: Cap on the inner iterations of one outer iteration.
         time_limit: Wall-clock cap of one solve [s], or None for none.
         eps_infeasible: proxsuite's ``eps_primal_inf`` (:data:`EPS_INFEASIBLE`).
+        active_set: Try the last solution's active set before proxsuite.
 
     Raises:
         InvalidParameter: ``max_iter < max_iter_in + 1``, ``max_iter_in < 1``, or a
@@ -104,8 +113,12 @@ class ProxQPSolver:
         max_iter_in: int = MAX_ITER_IN,
         time_limit: float | None = None,
         eps_infeasible: float = EPS_INFEASIBLE,
+        active_set: bool = True,
     ) -> None:
         self.n, self.n_eq, self.n_in = n, n_eq, n_in
+        self.active_set = bool(active_set)
+        #: The last found solution's active set (None: none yet, or forgotten by reset()).
+        self._sides: np.ndarray | None = None
         self.eps_infeasible = require_positive("eps_infeasible", eps_infeasible)
         self.tolerance = tolerance
         self.eps_abs = eps_abs
@@ -147,6 +160,17 @@ class ProxQPSolver:
             )
         qp = self._qp
         start = time.perf_counter()
+        if self._sides is not None:
+            shortcut = solve_on_active_set(problem, self._sides, self.eps_abs)
+            if shortcut is not None:
+                x, y, z = shortcut
+                residual = max(problem.equality_residual(x), problem.inequality_violation(x))
+                if residual <= self.tolerance:
+                    results = qp.results  # proxsuite's next warm start
+                    results.x, results.y, results.z = x, y, z
+                    self._sides = active_sides(z, self.eps_abs)
+                    elapsed = time.perf_counter() - start
+                    return Solution(True, "ACTIVE_SET", x.copy(), 0, elapsed, residual)
         if not self._initialized:
             qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
             qp.init(problem.H, problem.g, problem.A, problem.b, problem.C, problem.l, problem.u)
@@ -173,6 +197,8 @@ class ProxQPSolver:
             status = "RESIDUAL_TOO_LARGE"
         if not found:
             self.reset()
+        elif self.active_set:
+            self._sides = active_sides(np.asarray(qp.results.z), self.eps_abs)
         return Solution(found, status, x, iterations, elapsed, residual)
 
     def _run(self, qp: Any, start: float) -> tuple[int, bool]:
@@ -224,8 +250,9 @@ class ProxQPSolver:
         self.reset()
 
     def reset(self) -> None:
-        """Forget the warm start (the next solve starts cold)."""
+        """Forget the warm start and the active set (the next solve starts cold)."""
         self._initialized = False
+        self._sides = None
         self._qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in)
         settings = self._qp.settings
         settings.eps_abs = self.eps_abs
