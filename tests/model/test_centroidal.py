@@ -107,6 +107,30 @@ def test_contact_jacobian_and_drift_by_finite_differences(robot):
         np.testing.assert_allclose(acc[3:], (wp - wm) / (2 * eps), rtol=1e-5, atol=1e-5)
 
 
+def test_compute_all_terms_leaves_the_zero_acceleration_kinematics(robot):
+    """The compiled tick takes J̇ν from computeAllTerms' data.a (no second kinematic pass).
+
+    pin 4.1's computeAllTerms runs its RNEA pass with q̈ = 0; this guards that assumption
+    against a pin update: the frames' classical accelerations equal those of a forward
+    kinematics pass at (q, ν, 0), the definition CentroidalState uses. Same operations in
+    the same order, so equal to the last bit here; 1e-12 leaves room for a reordering.
+    """
+    model = robot.model
+    q, v = random_state(robot, seed=5)
+    after_cat, after_fk = model.createData(), model.createData()
+    pin.computeAllTerms(model, after_cat, q, v)
+    pin.updateFramePlacements(model, after_cat)
+    pin.forwardKinematics(model, after_fk, q, v, np.zeros(robot.nv))
+    pin.updateFramePlacements(model, after_fk)
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    for name in ROBOTS[robot.name]:
+        fid = model.getFrameId(name)
+        drift = pin.getFrameClassicalAcceleration(model, after_cat, fid, lwa).vector
+        expected = pin.getFrameClassicalAcceleration(model, after_fk, fid, lwa).vector
+        assert np.linalg.norm(expected) > 0.1  # a state that has a drift
+        np.testing.assert_allclose(drift, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+
+
 def test_block_diagonal_identity(robot):
     """Tᵀ M T = blkdiag(M_bb, M̄_j), J T = [J_b, J̄_j], Tᵀ h = (h_b, h̄_j)."""
     state = CentroidalState(robot, ROBOTS[robot.name])

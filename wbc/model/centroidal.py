@@ -135,8 +135,9 @@ class CentroidalState(PinocchioWorkspace):
         self.q[:] = q
         self.v[:] = v
         pin.computeAllTerms(model, data, q, v)
-        # Classical accelerations of the contact frames need a(q, v, 0): a second pass of
-        # forward kinematics with zero acceleration (computeAllTerms does not store them).
+        # Classical accelerations of the contact frames need a(q, v, 0). computeAllTerms
+        # leaves them in data.a (pin 4.1; the compiled tick relies on it): this reference
+        # recomputes them from their definition, so that the lockstep tests check that.
         pin.forwardKinematics(model, data, q, v, self._zero_a)
         pin.updateFramePlacements(model, data)
         self.M[:] = data.M
