@@ -7,6 +7,8 @@ the QP each posed (to round-off), the torques (to the QP tolerance: both solve w
 at eps_abs = 1e-9, from their own warm starts), and the status fields.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -14,7 +16,7 @@ import wbc
 from wbc.controllers import momentum_balance
 from wbc.exceptions import ChoiceError, ConfigError
 from wbc.model.elastic import SeriesElastic
-from wbc.references import Sinusoid
+from wbc.references import Constant, MinimumJerk, Sinusoid
 from wbc.simulation.simulator import Simulator
 
 pytestmark = pytest.mark.skipif(
@@ -438,3 +440,90 @@ def test_a_copy_of_a_compiled_stack_continues_alike(icub):
         assert twin.backend == ctrl.backend == "kernel"
         assert np.abs(tau - tau_twin).max() / max(np.abs(tau).max(), 1.0) < TORQUE_TOLERANCE
         sim.actuate(tau)
+
+
+@pytest.mark.parametrize("contacts", [TWO, ONE])
+def test_the_compiled_tick_solves_its_qp_on_the_active_set(icub, contacts):
+    """The kernel's shortcut: no proxsuite iteration on a swaying tick, the KKT solution."""
+    robot = icub
+    controller = momentum_balance(
+        robot, contacts, com_reference=Sinusoid(amplitude=0.01), welded=False, backend="kernel"
+    )
+    q, v = controller.q_desired.copy(), np.zeros(robot.nv)
+    iterations = []
+    for k in range(5):
+        tau = controller.compute(0.01 * k, q, v)
+        iterations.append(controller.status.iterations)
+    assert iterations[0] > 0 and iterations[1:] == [0] * 4
+    H, g, A, b, C, lower, u = controller._kernel.problem()
+    cx = C @ controller.status.wrenches
+    assert np.all(cx <= u + 1e-9) and np.all(cx >= lower - 1e-9)
+    active = np.flatnonzero(np.isclose(cx, u, rtol=0, atol=1e-9))
+    E = np.vstack((A, C[active]))
+    m = E.shape[0]
+    kkt = np.block([[H, E.T], [E, np.zeros((m, m))]])
+    solution = np.linalg.solve(kkt, np.r_[-g, b, u[active]])[: len(g)]
+    # cond(KKT) of the contact QP ≈ 1e8 (forces ~ 1e2 N against torques ~ 1e-1 N·m rows):
+    # two backward-stable solves agree to ≈ 1e-8 relative
+    scale = np.abs(solution).max()
+    np.testing.assert_allclose(controller.status.wrenches, solution, atol=1e-7 * scale)
+    assert np.isfinite(tau).all()
+
+
+@pytest.mark.parametrize(
+    "reference",
+    [
+        Constant(origin=(0.01, -0.02, 0.5)),
+        Sinusoid(amplitude=0.04, frequency=0.3, axis="x", origin=(0.0, 0.0, 0.5)),
+        Sinusoid(amplitude=0.02, frequency=1.7, axis="z", ramp_periods=0.0, origin=(0, 0, 0.5)),
+        MinimumJerk(displacement=(0.03, -0.05, 0.01), start=0.4, duration=1.3, origin=(0, 0, 1)),
+    ],
+    ids=["constant", "sinusoid-ramped", "sinusoid-plain", "minimum-jerk"],
+)
+def test_the_kernel_samples_the_standard_com_references_as_python_does(icub, reference):
+    """com_trajectories.hpp against ComReference.sample: the same formulas in the same order.
+
+    Times before, during and after the ramps and transitions. The arithmetic is the same
+    (libm's sin, cos and pow in both), so the samples agree to a few ulps; 1e-14 of the
+    values' scale bounds that.
+    """
+    ctrl = momentum_balance(icub, TWO, com_reference=reference, backend="kernel")
+    kind, parameters = reference._compiled()
+    kernel = ctrl._kernel
+    kernel.set_com_reference(kind, np.asarray(reference.origin, float), np.array(parameters))
+    for t in np.r_[-0.5, np.linspace(0.0, 5.0, 101), 7.3]:
+        for got, expected in zip(kernel.sample_com(t), reference.sample(t), strict=True):
+            scale = max(1.0, np.abs(expected).max())
+            np.testing.assert_allclose(got, expected, rtol=0, atol=1e-14 * scale)
+
+
+def test_the_compiled_tick_follows_a_new_com_reference(icub):
+    """Assigning ``com_reference`` while running switches the kernel's sampler (or hands the
+    sampling to Python for a reference it cannot sample), in lockstep with the Python tick."""
+
+    @dataclasses.dataclass(frozen=True)
+    class Shifted(Sinusoid):  # an offset() of its own: sampled in Python
+        def offset(self, t):
+            x, dx, ddx = super().offset(t)
+            return x + np.array([0.0, 0.002, 0.0]), dx, ddx
+
+    make = lambda backend: momentum_balance(  # noqa: E731
+        icub, TWO, com_reference=Sinusoid(amplitude=0.01), backend=backend
+    )
+    fast, plain = make("kernel"), make("python")
+    q, v = fast.q_desired.copy(), np.zeros(icub.nv)
+    origin = fast.com_reference.origin
+    switches = {
+        5: MinimumJerk(displacement=(0.0, 0.01, 0.0), start=0.05, duration=0.1, origin=origin),
+        10: Shifted(amplitude=0.01, origin=origin),
+    }
+    sampled = []
+    for k in range(15):
+        if k in switches:
+            fast.com_reference = plain.com_reference = switches[k]
+        t = 0.01 * k
+        tau_fast, tau_plain = fast.compute(t, q, v), plain.compute(t, q, v)
+        sampled.append(fast._sampled[2])
+        assert relative(tau_fast, tau_plain) < TORQUE_TOLERANCE
+        np.testing.assert_allclose(fast.status.com_error, plain.status.com_error, atol=1e-12)
+    assert sampled == [True] * 10 + [False] * 5

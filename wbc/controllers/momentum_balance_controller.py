@@ -60,6 +60,7 @@ from ..model.centroidal import CentroidalState, solve_spd
 from ..model.inverse_kinematics import LIMIT_SCALE_FLOOR, LIMIT_SCALE_SNAP
 from ..model.robot import QUATERNION_TOLERANCE, Robot
 from ..model.workspace import PinocchioWorkspace
+from ..qp.active_set import PIVOT_RATIO_MIN
 from ..qp.contact_wrench_qp import FAILED, OK, ContactWrenchQP, JointRows, WrenchSolution
 from ..qp.problem import INFINITY, Problem, Solution
 from ..references.com_trajectories import ComReference, Constant
@@ -116,6 +117,21 @@ class ControllerStatus:
     joint_error: np.ndarray = field(default_factory=lambda: np.zeros(0))
     momentum_error: np.ndarray = field(default_factory=lambda: np.zeros(6))
     active_contacts: tuple[str, ...] = ()
+
+
+def _give_reference(kernel: Any, reference: ComReference) -> bool:
+    """Give ``reference`` to the compiled tick's sampler; False: it is sampled in Python.
+
+    The kernel samples the standard references (:meth:`ComReference._compiled`) anchored at
+    an origin; it is told "none" for any other.
+    """
+    compiled = reference._compiled() if reference.origin is not None else None
+    if compiled is None:
+        kernel.set_com_reference("none", np.zeros(3), np.zeros(0))
+        return False
+    kind, parameters = compiled
+    kernel.set_com_reference(kind, reference._origin_array, np.array(parameters, float))
+    return True
 
 
 class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
@@ -347,6 +363,7 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
         self._buffers = TorqueMapBuffers(na, nc6, nv, self.qp.n_consistency)
         self._ref_rates = np.zeros((nv, 2))
         self._eye_a = np.eye(na)
+        self._pending_status: tuple[Any, ...] | None = None
         self.status = ControllerStatus(
             wrenches=np.zeros(6 * len(contacts)),
             joint_error=np.zeros(robot.na),
@@ -356,6 +373,8 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
         # tasks, posture changes and contact transitions (wbc.controllers.runtime_stack)
         self._runtime: RuntimeStack | None = None
         self._kernel_args = (backend, ki, posture_kd, wrench_constraints)
+        #: (kernel, CoM reference, sampled by the kernel): the reference last given to it
+        self._sampled: tuple[Any, ComReference | None, bool] = (None, None, False)
         self._kernel = self._make_kernel(*self._kernel_args)
         self.backend = "python" if self._kernel is None else "kernel"
 
@@ -368,6 +387,7 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
             self._runtime.leave_kernel()  # the Python reference and tasks are made current
         state = super().__getstate__()
         state["_kernel"] = None
+        state["_sampled"] = (None, None, False)
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -464,6 +484,7 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
             solver.eps_infeasible,
             solver.tolerance,
         )
+        kernel.set_active_set(solver.active_set, PIVOT_RATIO_MIN)
         out = np.zeros(kernel.output_size())
         na, n = robot.na, 6 * len(contacts)
         sizes = [("tau", na), ("f", n), ("hdot_star", 6), ("hdot", 6), ("h_error", 6)]
@@ -747,13 +768,20 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
     def _compute_kernel(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """:meth:`compute` by the compiled tick (same results; see :mod:`wbc.kernels`)."""
         start = time.perf_counter()
-        x_d, dx_d, ddx_d = self.com_reference.sample(t)
-        kernel, out = self._kernel, self._kernel_out
+        kernel, out, reference = self._kernel, self._kernel_out, self.com_reference
+        sampled = self._sampled
+        if sampled[0] is not kernel or sampled[1] is not reference:
+            sampled = self._sampled = (kernel, reference, _give_reference(kernel, reference))
         try:
             # sizes, finiteness and the base quaternion's norm are checked by the kernel
-            code = kernel.compute(t, q, v, x_d, dx_d, ddx_d, out)
+            if sampled[2]:  # the kernel samples the reference (com_trajectories.hpp)
+                code = kernel.compute_sampled(t, q, v, out)
+            else:
+                x_d, dx_d, ddx_d = reference.sample(t)
+                code = kernel.compute(t, q, v, x_d, dx_d, ddx_d, out)
         except (TypeError, ValueError):  # not float vectors of the right size: convert
             q, v = self.robot.check_state(q, v)  # raises InvalidState, naming what is wrong
+            x_d, dx_d, ddx_d = reference.sample(t)
             code = kernel.compute(t, q, v, x_d, dx_d, ddx_d, out)
         if code == self._codes.BAD_STATE:
             self.robot.check_state(q, v)  # raises InvalidState, naming what is wrong
@@ -761,33 +789,58 @@ class MomentumBalanceController(PinocchioWorkspace, RuntimeChanges):
         self._kernel_ticks += 1
         # One copy of the kernel's output per tick; the status fields are views into it.
         snap = out.copy()
-        kv = self._kv
-        status = ControllerStatus(
+        if code == self._codes.OK:
+            tau = snap[self._kv["tau"]]
+            self._last_tau = tau
+            # the status is made from the copy when it is read (most loops read it seldom)
+            self._pending_status = (snap, self._kv, self.contacts, time.perf_counter() - start)
+            return tau
+        status = self._kernel_status(snap, self._kv, self.contacts, 0.0)
+        previous = self.status
+        status.wrenches = previous.wrenches
+        status.momentum_rate_achieved = previous.momentum_rate_achieved
+        tau = self._kernel_fallback(code, status)
+        status.tick_time = time.perf_counter() - start
+        d, a, qp, _ = status.stage_times
+        status.stage_times = (d, a, qp, status.tick_time - d - a - qp)
+        self.status = status
+        return tau
+
+    @property
+    def status(self) -> ControllerStatus:
+        """What the controller did at its last tick (:class:`ControllerStatus`)."""
+        pending = self._pending_status
+        if pending is not None:
+            self._status = self._kernel_status(*pending)
+            self._pending_status = None
+        return self._status
+
+    @status.setter
+    def status(self, value: ControllerStatus) -> None:
+        self._status = value
+        self._pending_status = None
+
+    @staticmethod
+    def _kernel_status(
+        snap: np.ndarray, kv: dict[str, Any], contacts: tuple[str, ...], tick_time: float
+    ) -> ControllerStatus:
+        """The status of a compiled tick from its output (status OK; views into ``snap``)."""
+        d, a, qp, _ = snap[kv["stages"]].tolist()
+        return ControllerStatus(
             qp_status=OK,
             momentum_rate_desired=snap[kv["hdot_star"]],
             momentum_rate_achieved=snap[kv["hdot"]],
             wrenches=snap[kv["f"]],
             solve_time=float(snap[kv["solve_time"]]),
+            tick_time=tick_time,
+            stage_times=(d, a, qp, tick_time - d - a - qp),
             iterations=int(snap[kv["iterations"]]),
             com=snap[kv["com"]],
             com_error=snap[kv["com_error"]],
             joint_error=snap[kv["joint_error"]],
             momentum_error=snap[kv["h_error"]],
-            active_contacts=self.contacts,
+            active_contacts=contacts,
         )
-        if code == self._codes.OK:
-            tau = snap[kv["tau"]]
-            self._last_tau = tau
-        else:
-            status.wrenches = self.status.wrenches
-            status.momentum_rate_achieved = self.status.momentum_rate_achieved
-            tau = self._kernel_fallback(code, status)
-        end = time.perf_counter()
-        status.tick_time = end - start
-        d, a, qp, _ = snap[kv["stages"]].tolist()
-        status.stage_times = (d, a, qp, end - start - d - a - qp)
-        self.status = status
-        return tau
 
     def _kernel_fallback(self, code: int, status: ControllerStatus) -> np.ndarray:
         """The compiled tick did not certify the hard QP: soft problem here, or FAILED."""

@@ -25,6 +25,8 @@
 #include <proxsuite/proxqp/dense/dense.hpp>
 
 #include "../kernels.hpp"
+#include "../qp/active_set.hpp"
+#include "../references/com_trajectories.hpp"
 
 #include <boost/python.hpp>
 #include <eigenpy/eigenpy.hpp>
@@ -933,6 +935,7 @@ namespace wbc
         throw std::invalid_argument("torque limits must have size na");
       torque_limits_ = torque_limits;
       n_in_ = rows + (limits_ ? na_ : 0);
+      active_set_.resize(n_, 6, n_in_, active_set_pivot_);
       regularization_ = regularization;
       max_iter_ = max_iter;
       max_iter_in_ = max_iter_in;
@@ -963,6 +966,43 @@ namespace wbc
       qp_->settings.verbose = false;
       qp_->settings.compute_timings = false;
       qp_initialized_ = false;
+      active_set_.clear();
+    }
+
+    /// Try the last solution's active set before proxsuite (ProxQPSolver's active_set;
+    /// wbc.qp.active_set.PIVOT_RATIO_MIN). Off until called. Call after set_qp().
+    void set_active_set(bool enabled, double pivot_ratio_min)
+    {
+      if (!(pivot_ratio_min > 0.0 && pivot_ratio_min < 1.0))
+        throw std::invalid_argument("pivot_ratio_min must be in (0, 1)");
+      active_set_enabled_ = enabled;
+      active_set_pivot_ = pivot_ratio_min;
+      active_set_.resize(n_, 6, n_in_, pivot_ratio_min);
+    }
+
+    /// The CoM reference sampled by compute_sampled() (ComSampler::set; ComReference's
+    /// _compiled()): kind "none" leaves the sampling to the caller.
+    void set_com_reference(const std::string & kind, const Eigen::Vector3d & origin,
+                           const VectorXd & parameters)
+    {
+      com_sampler_.set(kind, origin, parameters);
+    }
+
+    /// (x_d, dx_d, ddx_d) of the reference given to set_com_reference() at t (for tests).
+    bp::tuple sample_com(double t) const
+    {
+      Eigen::Vector3d x, dx, ddx;
+      com_sampler_.sample(t, x, dx, ddx);
+      return bp::make_tuple(x, dx, ddx);
+    }
+
+    /// compute() with the CoM reference sampled here at t (set_com_reference()).
+    int compute_sampled(double t, const VectorXd & q, const VectorXd & v, Eigen::Ref<VectorXd> out)
+    {
+      if (!com_sampler_.active())
+        throw std::runtime_error("set_com_reference() has not given a reference to sample");
+      com_sampler_.sample(t, sampled_[0], sampled_[1], sampled_[2]);
+      return compute(t, q, v, sampled_[0], sampled_[1], sampled_[2], out);
     }
 
     // ------------------------------------------------------------ the tick
@@ -1121,37 +1161,17 @@ namespace wbc
         return kBadData;
       }
       const auto qp_start = Clock::now();
-      if (!qp_initialized_)
-      {
-        qp_->settings.initial_guess = proxsuite::proxqp::InitialGuessStatus::NO_INITIAL_GUESS;
-        qp_->init(H_, g_, wrench_map_, b_, C_, l_, u_);
-        qp_initialized_ = true;
-        qp_->solve();
-        qp_->settings.initial_guess =
-          proxsuite::proxqp::InitialGuessStatus::WARM_START_WITH_PREVIOUS_RESULT;
-      }
-      else
-      {
-        qp_->update(H_, g_, wrench_map_, b_, C_, l_, u_);
-        qp_->solve();
-      }
+      double residual = 0.0;
+      const bool shortcut = solve_qp(residual);
       const double solve_time = seconds(qp_start, Clock::now());
-      const int iterations = static_cast<int>(qp_->results.info.iter);
-      f_ = qp_->results.x;
-      double residual = std::numeric_limits<double>::infinity();
-      bool found = f_.allFinite();
-      if (found)
-      {
-        residual = (wrench_map_ * f_ - b_).cwiseAbs().maxCoeff();
-        if (n_in_ > 0)
-        {
-          cx_.noalias() = C_ * f_;
-          residual = std::max(residual, std::max(0.0, (l_ - cx_).maxCoeff()));
-          residual = std::max(residual, std::max(0.0, (cx_ - u_).maxCoeff()));
-        }
-        found = qp_->results.info.status == proxsuite::proxqp::QPSolverOutput::PROXQP_SOLVED
-                && residual <= tolerance_;
-      }
+      const int iterations = shortcut ? 0 : static_cast<int>(qp_->results.info.iter);
+      const bool found =
+        f_.allFinite()
+        && (shortcut
+            || (qp_->results.info.status == proxsuite::proxqp::QPSolverOutput::PROXQP_SOLVED
+                && residual <= tolerance_));
+      if (found && !shortcut && active_set_enabled_)
+        active_set_.guess(qp_->results.z, eps_abs_);
       const auto t_qp = Clock::now();
       int code = kOk;
       if (!found)
@@ -1172,15 +1192,58 @@ namespace wbc
     }
 
     /// The irreducible C++ work of a tick, for benchmarks: computeAllTerms, the feet
-    /// kinematics (Jacobians, drifts, placements) and a warm re-solve of the last tick's QP.
-    /// Leaves the controller's state changed: time it on a kernel of its own.
+    /// kinematics (Jacobians, drifts, placements) and a warm re-solve of the last tick's QP
+    /// as the tick solves it (the last active set first, proxsuite when it fails). Leaves
+    /// the controller's state changed: time it on a kernel of its own.
     void floor_work(const VectorXd & q, const VectorXd & v)
     {
       if (q.size() != nq_ || v.size() != nv_ || !qp_initialized_)
         throw std::invalid_argument("floor_work needs q, v of the right size after a tick");
       update_state(q, v);
-      qp_->update(H_, g_, wrench_map_, b_, C_, l_, u_);
-      qp_->solve();
+      double residual = 0.0;
+      solve_qp(residual);
+    }
+
+    /// The hard QP of the data in place, warm: the last solution's active set first
+    /// (wbc/qp/active_set.py; ProxQPSolver.solve), proxsuite when the check fails. f_ and
+    /// the primal residual are set; true when the active set gave the answer (proxsuite's
+    /// status is then not this tick's).
+    bool solve_qp(double & residual)
+    {
+      residual = std::numeric_limits<double>::infinity();
+      bool shortcut = false;
+      if (active_set_.check(H_, g_, wrench_map_, b_, C_, l_, u_, eps_abs_))
+      {
+        residual = primal_residual(active_set_.x);
+        shortcut = residual <= tolerance_;
+      }
+      if (shortcut)
+      {
+        f_ = active_set_.x;
+        qp_->results.x = active_set_.x; // proxsuite's next warm start
+        qp_->results.y = active_set_.y;
+        qp_->results.z = active_set_.z;
+        active_set_.guess(active_set_.z, eps_abs_);
+        return true;
+      }
+      if (!qp_initialized_)
+      {
+        qp_->settings.initial_guess = proxsuite::proxqp::InitialGuessStatus::NO_INITIAL_GUESS;
+        qp_->init(H_, g_, wrench_map_, b_, C_, l_, u_);
+        qp_initialized_ = true;
+        qp_->solve();
+        qp_->settings.initial_guess =
+          proxsuite::proxqp::InitialGuessStatus::WARM_START_WITH_PREVIOUS_RESULT;
+      }
+      else
+      {
+        qp_->update(H_, g_, wrench_map_, b_, C_, l_, u_);
+        qp_->solve();
+      }
+      f_ = qp_->results.x;
+      if (f_.allFinite())
+        residual = primal_residual(f_);
+      return false;
     }
 
     // ------------------------------------------------------------ inspection
@@ -1278,9 +1341,11 @@ namespace wbc
 
     void update_state(const VectorXd & q, const VectorXd & v)
     {
+      // computeAllTerms leaves data_.a at a(q, v, 0) (its RNEA pass for nle runs with zero
+      // acceleration), which the feet's classical accelerations J̇ν need: no second
+      // kinematic pass (the Python tick makes one: ControllerState.update; the kernel's
+      // lockstep tests compare the two)
       pinocchio::computeAllTerms(model_, data_, cref(q), cref(v));
-      // classical accelerations need a(q, v, 0): a second kinematic pass
-      pinocchio::forwardKinematics(model_, data_, cref(q), cref(v), cref(zero_));
       pinocchio::updateFramePlacements(model_, data_);
       M_ = data_.M;
       M_.triangularView<Eigen::StrictlyLower>() = M_.transpose();
@@ -1327,6 +1392,20 @@ namespace wbc
       default:
         return "PROXQP_NOT_SOLVED";
       }
+    }
+
+    /// Largest |A f - b| or violation of l <= C f <= u (Problem.equality_residual and
+    /// inequality_violation).
+    double primal_residual(const VectorXd & f)
+    {
+      double residual = (wrench_map_ * f - b_).cwiseAbs().maxCoeff();
+      if (n_in_ > 0)
+      {
+        cx_.noalias() = C_ * f;
+        residual = std::max(residual, std::max(0.0, (l_ - cx_).maxCoeff()));
+        residual = std::max(residual, std::max(0.0, (cx_ - u_).maxCoeff()));
+      }
+      return residual;
     }
 
     void write(
@@ -1400,6 +1479,11 @@ namespace wbc
     bool limits_ = false, qp_initialized_ = false;
     double regularization_ = 0.0, eps_abs_ = 0.0, eps_infeasible_ = 0.0, tolerance_ = 0.0;
     std::unique_ptr<proxsuite::proxqp::dense::QP<double>> qp_;
+    ActiveSetCheck active_set_;
+    ComSampler com_sampler_;
+    Eigen::Vector3d sampled_[3];
+    bool active_set_enabled_ = false;
+    double active_set_pivot_ = 1e-6; // replaced by set_active_set()
     std::string status_name_ = "PROXQP_SOLVED";
   };
 
@@ -1430,9 +1514,13 @@ void wbc_expose_momentum_balance()
     .def("set_numerics", &MomentumBalanceKernel::set_numerics)
     .def("set_reference_limits", &MomentumBalanceKernel::set_reference_limits)
     .def("set_qp", &MomentumBalanceKernel::set_qp)
+    .def("set_active_set", &MomentumBalanceKernel::set_active_set)
     .def("reset_qp", &MomentumBalanceKernel::reset_qp)
     .def("set_qp_max_iter", &MomentumBalanceKernel::set_qp_max_iter)
     .def("compute", &MomentumBalanceKernel::compute)
+    .def("compute_sampled", &MomentumBalanceKernel::compute_sampled)
+    .def("set_com_reference", &MomentumBalanceKernel::set_com_reference)
+    .def("sample_com", &MomentumBalanceKernel::sample_com)
     .def("floor_work", &MomentumBalanceKernel::floor_work)
     .def("output_size", &MomentumBalanceKernel::output_size)
     .def("problem", &MomentumBalanceKernel::problem)

@@ -95,9 +95,10 @@ def run_benchmark(
     reference = warm("python") if controller.backend == "kernel" else None
     with_task = _with_frame_task(robot, warm("auto"))
 
-    # Floor: computeAllTerms + feet Jacobians and drifts + the warm QP solve, same states.
+    # Floor: computeAllTerms + feet Jacobians and drifts + the warm QP solve, same states
+    # (computeAllTerms leaves a(q, ν, 0) in data.a: the drifts need no second pass; the solve
+    # is the controller's, the last active set first).
     model, data = robot.model, robot.model.createData()
-    zero = np.zeros(robot.nv)
     frame_ids = [robot.contact(c).frame_id for c in feet]
     problem = controller.last_problem
     solver = ProxQPSolver(problem.n, problem.A.shape[0], problem.C.shape[0])
@@ -105,7 +106,6 @@ def run_benchmark(
 
     def floor(q: np.ndarray, v: np.ndarray) -> None:
         pin.computeAllTerms(model, data, q, v)
-        pin.forwardKinematics(model, data, q, v, zero)
         pin.updateFramePlacements(model, data)
         for fid in frame_ids:
             pin.getFrameJacobian(model, data, fid, _LWA)

@@ -86,6 +86,15 @@ class ComReference:
             raise InvalidParameter("origin", self.origin, "a CoM reference needs a 3-D origin")
         return base
 
+    def _compiled(self) -> tuple[str, tuple[float, ...]] | None:
+        """(kind, parameters) for the compiled tick's sampler, or None: sampled in Python.
+
+        The kinds and their parameters are those of ``com_trajectories.hpp`` (the same
+        formulas, tested against :meth:`sample`); a subclass that overrides :meth:`offset`
+        is sampled in Python whatever its base.
+        """
+        return None
+
     def with_origin(self, origin: np.ndarray) -> ComReference:
         """A copy anchored at ``origin`` (world frame [m]) unless it has one already."""
         if self.origin is not None:
@@ -104,6 +113,9 @@ class Constant(ComReference):
         """Zero offset, velocity and acceleration."""
         z = np.zeros(3)
         return z, z.copy(), z.copy()
+
+    def _compiled(self) -> tuple[str, tuple[float, ...]] | None:
+        return ("constant", ()) if type(self).offset is Constant.offset else None
 
 
 @dataclass(frozen=True)
@@ -160,6 +172,11 @@ class Sinusoid(ComReference):
         out[2, i] = dds
         return out[0], out[1], out[2]
 
+    def _compiled(self) -> tuple[str, tuple[float, ...]] | None:
+        if type(self).offset is not Sinusoid.offset:
+            return None
+        return "sinusoid", (self.amplitude, self.frequency, _AXES[self.axis], self.ramp_periods)
+
 
 @dataclass(frozen=True)
 class MinimumJerk(ComReference):
@@ -179,6 +196,11 @@ class MinimumJerk(ComReference):
         d = np.asarray(self.displacement, dtype=float)
         s, ds, dds = minimum_jerk_profile(t, self.start, self.duration)
         return s * d, ds * d, dds * d
+
+    def _compiled(self) -> tuple[str, tuple[float, ...]] | None:
+        if type(self).offset is not MinimumJerk.offset:
+            return None
+        return "minimum_jerk", (*self.displacement, self.start, self.duration)
 
 
 @dataclass(frozen=True)
