@@ -1083,8 +1083,11 @@ namespace wbc
       j_bar_.noalias() -= J_.leftCols<6>() * base_rhs_.leftCols(na_);
 
       // ---- Lambda^+ (M_bar-weighted for the default law), N_Lambda
+      // Lambda M_bar = J_bar: with every joint actuated, M^-1 B = [-M_bb^-1 M_ba; I] M_bar^-1
+      // (the block inverse of M, M_bar its Schur complement), so Lambda = J M^-1 B =
+      // J_bar M_bar^-1. The Python tick forms Lambda M_bar (it also serves passive joints).
       if (law_ == kDefault)
-        lw_.noalias() = lam_ * m_bar_;
+        lw_ = j_bar_;
       else
         lw_ = lam_;
       gram_.noalias() = lw_ * lam_.transpose();
