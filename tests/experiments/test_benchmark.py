@@ -53,8 +53,8 @@ def test_bench_quick_reports_every_field(tmp_path, capsys, robot):
     # the stack runs in the compiled tick too, where the plain tick does
     assert result["tick_frame_task_backend"] == result["backend"]
     if result["backend"] == "kernel":
-        assert math.isfinite(result["floor_compiled_median_us"])
-        assert result["floor_compiled_median_us"] > 0
+        for key in ("floor_compiled_median_us", "floor_compiled_proxsuite_median_us"):
+            assert math.isfinite(result[key]) and result[key] > 0, key
     # MuJoCo side by side (extra wbc[mujoco]): both engines timed, or a message saying why not
     if result["mujoco"].startswith("mujoco "):
         for key in ("sim_mujoco_step_us", "sim_frictional_interleaved_step_us"):

@@ -1195,16 +1195,25 @@ namespace wbc
     }
 
     /// The irreducible C++ work of a tick, for benchmarks: computeAllTerms, the feet
-    /// kinematics (Jacobians, drifts, placements) and a warm re-solve of the last tick's QP
-    /// as the tick solves it (the last active set first, proxsuite when it fails). Leaves
-    /// the controller's state changed: time it on a kernel of its own.
-    void floor_work(const VectorXd & q, const VectorXd & v)
+    /// kinematics (Jacobians, drifts, placements) and a warm re-solve of the last tick's QP,
+    /// as the tick solves it (active_set: the last active set first, proxsuite when it
+    /// fails) or by proxsuite alone (the floor as issues #7 and #15 defined it). Leaves the
+    /// controller's state changed: time it on a kernel of its own.
+    void floor_work(const VectorXd & q, const VectorXd & v, bool active_set)
     {
       if (q.size() != nq_ || v.size() != nv_ || !qp_initialized_)
         throw std::invalid_argument("floor_work needs q, v of the right size after a tick");
       update_state(q, v);
-      double residual = 0.0;
-      solve_qp(residual);
+      if (active_set)
+      {
+        double residual = 0.0;
+        solve_qp(residual);
+      }
+      else
+      {
+        qp_->update(H_, g_, wrench_map_, b_, C_, l_, u_);
+        qp_->solve();
+      }
     }
 
     /// The hard QP of the data in place, warm: the last solution's active set first

@@ -60,7 +60,9 @@ def run_benchmark(
 
     Returns:
         A flat dict; the keys of ``wbc bench --json`` (``tick_median_us``,
-        ``floor_median_us``, ``tick_frame_task_median_us`` with its backend and
+        ``floor_median_us``, ``floor_compiled_median_us`` (the floor's work in one C++ call,
+        its QP solved as the tick solves it) and ``floor_compiled_proxsuite_median_us`` (by
+        proxsuite's warm re-solve alone), ``tick_frame_task_median_us`` with its backend and
         ``tick_frame_task_over_tick``: the same states with one frame task added (the
         chest upright, in the kinematic reference), ``sim_rigid_step_us``,
         ``sim_frictional_step_us``,
@@ -114,15 +116,18 @@ def run_benchmark(
 
     # The same work in C++ (one call, no Python in between): what the compiled tick adds to
     # it is the rest of the formulation (tasks, Λ⁺, the torque map, the QP data and checks).
-    work = None
+    # Its QP as the tick solves it (the last active set first), and by proxsuite's warm
+    # re-solve alone (the floor as issues #7 and #15 defined it), each on a kernel of its own.
+    works: dict[bool, Any] = {}
     if controller.backend == "kernel":
-        work = warm("kernel")._kernel.floor_work
+        works = {flag: warm("kernel")._kernel.floor_work for flag in (True, False)}
 
     # Interleaved in blocks of BLOCK states: each block is timed for every implementation
     # (caches warm within a block, as in a tight loop), and the blocks alternate fast
     # enough that the ratios compare work done at the same moment (this VM's speed drifts by
     # up to 2× over minutes).
-    ticks, stages, python_ticks, floor_times, floor_compiled = [], [], [], [], []
+    ticks, stages, python_ticks, floor_times = [], [], [], []
+    floor_compiled: dict[bool, list[float]] = {True: [], False: []}
     task_ticks = []
     for first in range(0, n, BLOCK):
         block = states[first : first + BLOCK]
@@ -137,11 +142,11 @@ def run_benchmark(
             begin = time.perf_counter()
             floor(q, v)
             floor_times.append(time.perf_counter() - begin)
-        if work is not None:
+        for flag, work in works.items():
             for _, q, v in block:
                 begin = time.perf_counter()
-                work(q, v)
-                floor_compiled.append(time.perf_counter() - begin)
+                work(q, v, flag)
+                floor_compiled[flag].append(time.perf_counter() - begin)
         if reference is not None:
             for t, q, v in block:
                 reference.compute(t, q, v)
@@ -200,7 +205,10 @@ def run_benchmark(
         "floor_median_us": floor_s["median_us"],
         "tick_over_floor": tick["median_us"] / floor_s["median_us"],
         "floor_compiled_median_us": (
-            _stats(floor_compiled)["median_us"] if floor_compiled else float("nan")
+            _stats(floor_compiled[True])["median_us"] if works else float("nan")
+        ),
+        "floor_compiled_proxsuite_median_us": (
+            _stats(floor_compiled[False])["median_us"] if works else float("nan")
         ),
         "tick_frame_task_median_us": _stats(task_ticks)["median_us"],
         "tick_frame_task_backend": with_task.backend,
@@ -221,6 +229,13 @@ def run_benchmark(
         **versus_tsid,
     }
     return out
+
+
+def _over(result: dict[str, Any], floor: str) -> str:
+    """A floor (F µs), and the tick and the frame-task tick over it: "F µs / a, b"."""
+    value = result[floor]
+    tick, task = result["tick_median_us"], result["tick_frame_task_median_us"]
+    return f"{value:.0f} µs / {tick / value:.2f}, {task / value:.2f}"
 
 
 def _with_frame_task(robot: Any, ctrl: Any) -> Any:
@@ -366,9 +381,12 @@ def format_benchmark(result: dict[str, Any]) -> str:
         ("floor (computeAllTerms + feet + warm QP)", f"{result['floor_median_us']:.0f} µs"),
         ("tick / floor", f"{result['tick_over_floor']:.2f}"),
         (
-            "  the floor's work in one C++ call / tick over it",
-            f"{result['floor_compiled_median_us']:.0f} µs / "
-            f"{result['tick_median_us'] / result['floor_compiled_median_us']:.2f}",
+            "  the floor's work in one C++ call / tick, frame-task tick over it",
+            _over(result, "floor_compiled_median_us"),
+        ),
+        (
+            "    its QP by proxsuite's warm re-solve (#7, #15) / the same",
+            _over(result, "floor_compiled_proxsuite_median_us"),
         ),
         (
             f"  with a frame task ({result['tick_frame_task_backend']} tick) / over the tick",
