@@ -29,9 +29,13 @@ TORQUE_TOLERANCE = 1e-7  # torques, relative to max |τ| (QP tolerance-limited)
 # Measured along the runs below (worst case 2-default-frictional), as a fraction of these:
 # data 0.03, torques 0.19 with OpenBLAS's Haswell kernels and proxsuite's AVX2 build in the
 # Python tick; 0.007 and 0.12 with Sandybridge's kernels and proxsuite's SSE2 build (the
-# compiled tick embeds proxsuite built for x86-64, whatever the CPU). The torques are two
-# proxsuite solves stopped at eps_abs = 1e-9 from different warm starts, plus the default
-# law's postural rates (below); the data are assembled in two orders (numpy/BLAS, Eigen).
+# compiled tick embeds proxsuite built for x86-64, whatever the CPU), when both ticks solved
+# their QPs by proxsuite, stopped at eps_abs = 1e-9 from different warm starts. Both now
+# solve on the last active set (wbc.qp.active_set: exact to round-off) while it holds, every
+# tick of these runs: torques within 1e-10 (0.001 of the tolerance). The tolerance stays at
+# proxsuite's level, which either tick falls back to when the active set changes; the rest
+# is the default law's postural rates (below) and data assembled in two orders (numpy/BLAS,
+# Eigen).
 
 
 @pytest.fixture(scope="module")
