@@ -4,8 +4,10 @@
 // (momentum_balance_controller.py, tasks/, qp/contact_wrench_qp.py), which stays the
 // reference implementation; tests/controllers/test_momentum_balance_kernel.py compares the two.
 // What changes is the cost: one call per tick, no allocation, Pinocchio's algorithms on their
-// own Data, M^-1 never formed (Pinocchio's sparse Cholesky solves M Y = [J^T, h]), and the
-// contact-wrench QP solved by proxsuite's dense solver, warm-started, inside the call.
+// own Data, M^-1 never formed (Pinocchio's sparse Cholesky solves M Y = [J^T, h]), the
+// standard CoM references sampled here (references/com_trajectories.hpp), and the
+// contact-wrench QP solved inside the call: on the last solution's active set when its KKT
+// conditions still hold (qp/active_set.hpp), else by proxsuite's dense solver, warm-started.
 //
 // Scope: a floating base whose joints are all actuated (no elastic joint); the Python tick
 // handles the rest. The hard QP is solved and checked here; when it is not found (infeasible,
