@@ -12,10 +12,10 @@ reduces to the equality-constrained QP with E = [A; C_W], d = [b; bound_W]::
     H x + g + Eᵀ λ = 0,   E x = d   ⇒   (E H⁻¹ Eᵀ) λ = −E H⁻¹ g − d,   x = −H⁻¹ (g + Eᵀ λ)
 
 (Schur complement, both systems by Cholesky; H ≻ 0, which the contact QP's regularisation
-ε guarantees). Its answer is
-the QP's solution exactly when the KKT conditions hold: every row outside W within its
-bounds, and the multiplier of each row of W of its side's sign (z ≥ 0 on an upper bound,
-z ≤ 0 on a lower one, proxsuite's convention), both within ``eps``. With H ≻ 0 the solution
+ε guarantees). Its answer is the QP's solution exactly when the KKT conditions hold: every
+row outside W within its bounds, and the multiplier of each row of W of its side's sign
+(z ≥ 0 on an upper bound, z ≤ 0 on a lower one: proxsuite's convention, H x + g + Aᵀ y +
+Cᵀ z = 0), both within ``eps``. With H ≻ 0 the solution
 is unique, so a verified answer is *the* solution, to round-off (an iterative solver's is so
 to its ``eps_abs``); when the check fails (the active set changed), the caller runs its
 solver. This is the first step of every primal active-set method (Nocedal & Wright, §16.5)
