@@ -1497,7 +1497,8 @@ namespace wbc
     ComSampler com_sampler_;
     Eigen::Vector3d sampled_[3];
     bool active_set_enabled_ = false;
-    double active_set_pivot_ = 1e-6; // replaced by set_active_set()
+    // PIVOT_RATIO_MIN, from set_active_set(), which alone enables the guesses that use it
+    double active_set_pivot_ = 0.0;
     std::string status_name_ = "PROXQP_SOLVED";
   };
 

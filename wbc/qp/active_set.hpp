@@ -151,7 +151,7 @@ namespace wbc
     }
 
     int n_ = 0, n_eq_ = 0, n_in_ = 0;
-    double pivot_ratio_min_ = 1e-6;
+    double pivot_ratio_min_ = 0.0; // resize() gives active_set.PIVOT_RATIO_MIN
     bool has_guess_ = false;
     std::vector<signed char> sides_;
     std::vector<int> rows_;
